@@ -1,0 +1,144 @@
+"""Settings base class on pydantic: frozen, unknown keys forbidden, errors that name the key."""
+
+from __future__ import annotations
+
+import difflib
+import math
+import tomllib
+from pathlib import Path
+from typing import Any, Mapping, TypeVar
+
+import pydantic
+from pydantic import BaseModel, ConfigDict
+
+from ..errors import ConfigError
+
+S = TypeVar("S", bound="Settings")
+
+
+class Settings(BaseModel):
+    """Base of every settings class: frozen, extra keys forbidden, no NaN/inf."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False,
+                              validate_default=True)
+
+
+def _model_at(cls: type[BaseModel], loc: tuple) -> type[BaseModel] | None:
+    """The settings class that owns the field at ``loc`` (for "did you mean")."""
+    model: Any = cls
+    for part in loc[:-1]:
+        if isinstance(part, int):
+            continue
+        fields = getattr(model, "model_fields", None)
+        if not fields or part not in fields:
+            return None
+        ann = fields[part].annotation
+        model = _first_model(ann)
+        if model is None:
+            return None
+    return model if hasattr(model, "model_fields") else None
+
+
+def _first_model(ann):
+    if isinstance(ann, type) and issubclass(ann, BaseModel):
+        return ann
+    for arg in getattr(ann, "__args__", ()) or ():
+        m = _first_model(arg)
+        if m is not None:
+            return m
+    return None
+
+
+def _format_error(cls: type[BaseModel], err: dict) -> tuple[str, str]:
+    loc = tuple(p for p in err["loc"] if not (isinstance(p, str) and
+                                              (p.startswith("function-") or "[" in p)))
+    key = ".".join(str(p) for p in loc)
+    if err["type"] == "extra_forbidden":
+        owner = _model_at(cls, loc)
+        msg = "unknown key"
+        if owner is not None and loc:
+            close = difflib.get_close_matches(str(loc[-1]), list(owner.model_fields), n=1)
+            if close:
+                msg += f"; did you mean '{close[0]}'?"
+            else:
+                msg += f"; expected one of: {', '.join(owner.model_fields)}"
+        return key, msg
+    msg = err["msg"]
+    if "input" in err and err["type"] not in ("missing",):
+        inp = err["input"]
+        if isinstance(inp, (int, float, str, bool)):
+            msg += f" (got {inp!r})"
+    return key, msg
+
+
+def load_settings(cls: type[S], data: Mapping[str, Any], *, source: str | None = None) -> S:
+    """Validate ``data`` into ``cls``.
+
+    Raises
+    ------
+    ConfigError
+        On the first bad key, naming ``source`` and the dotted key.
+    """
+    try:
+        return cls.model_validate(dict(data))
+    except pydantic.ValidationError as exc:
+        key, msg = _format_error(cls, exc.errors()[0])
+        raise ConfigError(msg, path=source, key=key or None) from None
+
+
+def load_toml(cls: type[S], path: str | Path, overrides: Mapping[str, Any] | None = None) -> S:
+    """Read a TOML file into ``cls``; ``overrides`` maps dotted keys to values."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ConfigError("file not found", path=str(path)) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"cannot read: {exc}", path=str(path)) from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"invalid TOML: {exc}", path=str(path)) from None
+    if overrides:
+        data = apply_overrides(data, overrides)
+    return load_settings(cls, data, source=str(path))
+
+
+def apply_overrides(data: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict:
+    """Return a deep copy of ``data`` with dotted ``key=value`` overrides applied."""
+    out = _deepcopy(data)
+    for dotted, value in overrides.items():
+        node = out
+        parts = dotted.split(".")
+        for p in parts[:-1]:
+            nxt = node.get(p)
+            if not isinstance(nxt, dict):
+                nxt = {}
+                node[p] = nxt
+            node = nxt
+        node[parts[-1]] = value
+    return out
+
+
+def _deepcopy(d):
+    if isinstance(d, Mapping):
+        return {k: _deepcopy(v) for k, v in d.items()}
+    if isinstance(d, list):
+        return [_deepcopy(v) for v in d]
+    return d
+
+
+def to_toml_dict(settings: BaseModel) -> dict:
+    """Settings as a plain dict that ``tomli_w`` can write and :func:`load_toml` reads back.
+
+    ``None`` values are dropped (TOML has no null); tuples become lists.
+    """
+    def clean(v):
+        if isinstance(v, dict):
+            return {k: clean(x) for k, x in v.items() if x is not None}
+        if isinstance(v, (list, tuple)):
+            return [clean(x) for x in v]
+        if isinstance(v, float) and not math.isfinite(v):
+            raise ValueError("non-finite value in settings")
+        return v
+    return clean(settings.model_dump(mode="python"))

@@ -1,0 +1,1 @@
+"""Event-log reader/writer and result files (layer 3)."""

@@ -1,0 +1,64 @@
+"""Atomic file writes: a temporary name in the same folder, then a rename.
+
+A crash never leaves half a file that looks whole, and an existing file is only
+replaced once its successor is complete.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Iterator
+
+
+@contextlib.contextmanager
+def atomic_open(path: str | Path, mode: str = "w", **kw) -> Iterator:
+    """Open ``path`` for writing through a temporary file renamed on success."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        if "b" not in mode:
+            kw.setdefault("encoding", "utf-8")
+            kw.setdefault("newline", "\n")
+        with open(tmp, mode, **kw) as fh:
+            yield fh
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+
+
+def write_text(path: str | Path, text: str) -> None:
+    """Write ``text`` to ``path`` atomically."""
+    with atomic_open(path, "w") as fh:
+        fh.write(text)
+
+
+def write_bytes(path: str | Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` atomically."""
+    with atomic_open(path, "wb") as fh:
+        fh.write(data)
+
+
+def write_json(path: str | Path, obj, indent: int = 2) -> None:
+    """Write ``obj`` as JSON atomically (keys sorted, so reruns are byte-identical)."""
+    write_text(path, json.dumps(obj, indent=indent, sort_keys=True, allow_nan=False) + "\n")
+
+
+def save_figure(fig, path: str | Path, **kw) -> None:
+    """Save a matplotlib figure atomically (format from the suffix)."""
+    path = Path(path)
+    kw.setdefault("format", path.suffix.lstrip(".") or "png")
+    # PNG metadata off so the same run gives the same bytes
+    if kw["format"] == "png":
+        kw.setdefault("metadata", {"Software": None})
+    with atomic_open(path, "wb") as fh:
+        fig.savefig(fh, **kw)

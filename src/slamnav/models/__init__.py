@@ -1,0 +1,1 @@
+"""Motion and sensor models: pure functions with explicit Jacobians (layer 1)."""
