@@ -74,8 +74,13 @@ def main(argv=None) -> int:
     except click.exceptions.Abort:
         click.echo("slamnav: aborted", err=True)
         return 130
+    except click.UsageError as exc:
+        # one line, like every other user error; `--help` has the details
+        where = exc.ctx.command_path if exc.ctx is not None else "slamnav"
+        click.echo(f"{where}: error: {exc.format_message()} (see '{where} --help')", err=True)
+        return 2
     except click.ClickException as exc:
-        exc.show()
+        click.echo(f"slamnav: error: {exc.format_message()}", err=True)
         return 2 if exc.exit_code in (1, 2) else exc.exit_code
     except SlamnavError as exc:
         click.echo(f"slamnav: error: {exc}", err=True)

@@ -23,38 +23,68 @@ class Settings(BaseModel):
                               validate_default=True)
 
 
-def _model_at(cls: type[BaseModel], loc: tuple) -> type[BaseModel] | None:
-    """The settings class that owns the field at ``loc`` (for "did you mean")."""
-    model: Any = cls
-    for part in loc[:-1]:
-        if isinstance(part, int):
-            continue
-        fields = getattr(model, "model_fields", None)
-        if not fields or part not in fields:
-            return None
-        ann = fields[part].annotation
-        model = _first_model(ann)
-        if model is None:
-            return None
-    return model if hasattr(model, "model_fields") else None
-
-
-def _first_model(ann):
+def _models_in(ann) -> list:
+    """Every settings class inside an annotation (unions, Optional, Annotated, lists)."""
     if isinstance(ann, type) and issubclass(ann, BaseModel):
-        return ann
+        return [ann]
+    out = []
     for arg in getattr(ann, "__args__", ()) or ():
-        m = _first_model(arg)
-        if m is not None:
-            return m
-    return None
+        out.extend(_models_in(arg))
+    meta = getattr(ann, "__metadata__", None)
+    if meta is not None and hasattr(ann, "__origin__"):
+        out.extend(_models_in(ann.__origin__))
+    return out
+
+
+def _tag_match(model, tag) -> bool:
+    for f in model.model_fields.values():
+        if f.default == tag and isinstance(tag, str):
+            return True
+    return False
+
+
+def _resolve_loc(cls, loc: tuple):
+    """Drop union tags from a pydantic error location; return (clean loc, owner model)."""
+    clean, candidates = [], [cls]
+    for part in loc:
+        if isinstance(part, int):
+            clean.append(part)
+            continue
+        owner = next((m for m in candidates if part in m.model_fields), None)
+        if owner is None:
+            tagged = [m for m in candidates if _tag_match(m, part)]
+            if tagged:
+                candidates = tagged
+                continue
+            clean.append(part)
+            candidates = []
+            continue
+        clean.append(part)
+        candidates = _models_in(owner.model_fields[part].annotation)
+    # the owner of the last key is the model before it
+    owner = None
+    if clean:
+        cands = [cls]
+        for part in clean[:-1]:
+            if isinstance(part, int):
+                continue
+            o = next((m for m in cands if part in m.model_fields), None)
+            if o is None:
+                cands = []
+                break
+            cands = _models_in(o.model_fields[part].annotation)
+        last_tag = [p for p in loc if isinstance(p, str)]
+        owner = cands[0] if len(cands) == 1 else next(
+            (m for m in cands if any(_tag_match(m, p) for p in last_tag)), cands[0] if cands else None)
+    return tuple(clean), owner
 
 
 def _format_error(cls: type[BaseModel], err: dict) -> tuple[str, str]:
     loc = tuple(p for p in err["loc"] if not (isinstance(p, str) and
                                               (p.startswith("function-") or "[" in p)))
+    loc, owner = _resolve_loc(cls, loc)
     key = ".".join(str(p) for p in loc)
     if err["type"] == "extra_forbidden":
-        owner = _model_at(cls, loc)
         msg = "unknown key"
         if owner is not None and loc:
             close = difflib.get_close_matches(str(loc[-1]), list(owner.model_fields), n=1)

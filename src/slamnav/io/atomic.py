@@ -14,6 +14,13 @@ from pathlib import Path
 from typing import Iterator
 
 
+def _umask() -> int:
+    # mkstemp creates 0600 files; results should get the usual permissions
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 @contextlib.contextmanager
 def atomic_open(path: str | Path, mode: str = "w", **kw) -> Iterator:
     """Open ``path`` for writing through a temporary file renamed on success."""
@@ -29,6 +36,7 @@ def atomic_open(path: str | Path, mode: str = "w", **kw) -> Iterator:
             yield fh
             fh.flush()
             os.fsync(fh.fileno())
+        os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):

@@ -1,0 +1,144 @@
+"""``slamnav plan MAP.csv --start X,Y --goal X,Y --out DIR``: DP route on a map."""
+
+from __future__ import annotations
+
+import click
+
+# option name -> PlannerSettings key (None values are left to the config/defaults)
+_KEYS = ("resolution_m", "robot_radius_m", "margin_m", "sigma_k", "obstacle_radius_m",
+         "method", "connectivity", "stage_fan", "unknown_space", "link_distance_m",
+         "endpoint_escape_m", "padding_m", "smoothing", "seen_radius_m")
+
+
+def _point(text: str, key: str):
+    import math
+
+    from ..errors import InputError
+    parts = [p.strip() for p in str(text).split(",")]
+    try:
+        vals = [float(p) for p in parts]
+    except ValueError:
+        raise InputError(f"expected X,Y numbers, got {text!r}", key=key) from None
+    if len(vals) != 2:
+        raise InputError(f"expected X,Y, got {text!r}", key=key)
+    if not all(math.isfinite(v) for v in vals):
+        raise InputError(f"non-finite value in {text!r}", key=key)
+    return vals
+
+
+def planner_settings_from(config, options: dict):
+    """PlannerSettings from an optional TOML (its ``[planner]`` section, or the top
+    level) with the command-line options on top."""
+    import tomllib
+    from pathlib import Path
+
+    from ..config import load_settings
+    from ..config.planner import PlannerSettings
+    from ..errors import ConfigError
+    data: dict = {}
+    source = None
+    if config is not None:
+        source = str(config)
+        try:
+            raw = tomllib.loads(Path(config).read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            raise ConfigError("file not found", path=source) from None
+        except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+            raise ConfigError(f"cannot read: {exc}", path=source) from None
+        data = dict(raw["planner"]) if isinstance(raw.get("planner"), dict) else dict(raw)
+    for k in _KEYS:
+        v = options.get(k)
+        if v is not None:
+            data[k] = v
+            source = source or "command line"
+    return load_settings(PlannerSettings, data, source=source)
+
+
+@click.command("plan")
+@click.argument("map_csv", type=click.Path(dir_okay=False, path_type=str))
+@click.option("--start", required=True, help="Start X,Y of the route, m.")
+@click.option("--goal", required=True, help="Goal X,Y of the route, m.")
+@click.option("--resolution", "resolution_m", type=float, default=None,
+              help="Cell size, m [default 0.1].")
+@click.option("--robot-radius", "robot_radius_m", type=float, default=None,
+              help="Robot radius, m [default 0.3].")
+@click.option("--margin", "margin_m", type=float, default=None,
+              help="Safety margin around every dead zone, m [default 0.1].")
+@click.option("--sigma-k", type=float, default=None,
+              help="Grow each dead zone by k·σ of the landmark's covariance [default 0].")
+@click.option("--obstacle-radius", "obstacle_radius_m", type=float, default=None,
+              help="Assumed physical radius of a mapped landmark, m [default 0].")
+@click.option("--method", type=click.Choice(["grid", "stagewise"]), default=None,
+              help="Exact grid DP, or the thesis' stage-wise DP [default grid].")
+@click.option("--connectivity", type=click.Choice(["8", "16"]), default=None,
+              help="Grid moves [default 8].")
+@click.option("--stage-fan", type=int, default=None,
+              help="Stage-wise: most cells sideways per stage [default 1].")
+@click.option("--link-distance", "link_distance_m", type=float, default=None,
+              help="Join landmarks closer than this by a wall (posts of a mapped wall), "
+              "m [default 0 = off].")
+@click.option("--escape", "endpoint_escape_m", type=float, default=None,
+              help="Step out of a dead zone at most this far from the start/goal, m "
+              "[default 0.5].")
+@click.option("--padding", "padding_m", type=float, default=None,
+              help="Grid border beyond the map, start and goal, m [default 2].")
+@click.option("--no-smoothing", is_flag=True, help="Keep the raw grid route.")
+@click.option("--seen-from", type=click.Path(dir_okay=False, path_type=str), default=None,
+              help="poses.csv of the run that built the map: space farther than "
+              "--seen-radius from every pose was never seen.")
+@click.option("--seen-radius", "seen_radius_m", type=float, default=None,
+              help="Sensor reach for --seen-from, m [default 8].")
+@click.option("--unknown", "unknown_space", type=click.Choice(["free", "blocked"]),
+              default=None, help="Policy for never-seen space (needs --seen-from) "
+              "[default free].")
+@click.option("--config", type=click.Path(dir_okay=False, path_type=str), default=None,
+              help="TOML with PlannerSettings (a [planner] section or top-level keys); the "
+              "options above override it.")
+@click.option("--no-figure", is_flag=True, help="Skip plan.png.")
+@click.option("--out", "-o", required=True, type=click.Path(file_okay=False, path_type=str),
+              help="Result directory.")
+def command(map_csv, start, goal, config, no_figure, no_smoothing, out, connectivity,
+            seen_from, **opts):
+    """Shortest route from START to GOAL on MAP_CSV (id,x,y,var_x,cov_xy,var_y) by
+    dynamic programming on a grid with dead zones.
+
+    Writes path.csv (x,y), raw_path.csv, summary.json (status reached|no_path, reason,
+    length_m, cells, time), plan.npz (xs, ys, value, dead) and plan.png (the solution
+    space with dead zones, the value function and the route). Exit code 1 when there
+    is no path (the route is then empty, never through an obstacle).
+    """
+    import numpy as np
+
+    from ..experiments.plan_repro import save_plan
+    from ..io.mapfile import read_map_csv
+    from ..planning import plan_route
+
+    if connectivity is not None:
+        opts["connectivity"] = int(connectivity)
+    if no_smoothing:
+        opts["smoothing"] = False
+    s = planner_settings_from(config, opts)
+    st = np.asarray(_point(start, "--start"))
+    gl = np.asarray(_point(goal, "--goal"))
+    ids, means, covs = read_map_csv(map_csv)
+    seen = None
+    extra = {"map": str(map_csv), "n_landmarks": int(len(ids))}
+    if seen_from is not None:
+        from ..io.results import read_poses_csv
+        seen = read_poses_csv(seen_from)[1][:, :2]
+        extra["seen_from"] = str(seen_from)
+    elif s.unknown_space == "blocked":
+        from ..errors import InputError
+        raise InputError("unknown space 'blocked' needs --seen-from POSES.csv",
+                         key="--unknown")
+    res = plan_route(means, covs, st, gl, s, seen=seen)
+    save_plan(out, res, s, means=means, start=st, goal=gl, figure=not no_figure,
+              extra=extra)
+    H, W = res.grid.shape
+    t = sum(res.timings_s.values())
+    if res.reached:
+        click.echo(f"reached: route {res.length_m:.3f} m ({len(res.path)} waypoints; grid "
+                   f"route {res.raw_length_m:.3f} m), {H}x{W} cells, {t:.3f} s -> {out}")
+        return 0
+    click.echo(f"no_path ({res.reason}): {res.message} -> {out}")
+    return 1

@@ -1,0 +1,90 @@
+"""Real-dataset loaders (layer 3): each turns a dataset folder into the project's records.
+
+>>> from slamnav.datasets import load_dataset          # doctest: +SKIP
+>>> ds = load_dataset("mrclam", "../shared/data/mrclam_dataset1", robot=2)  # doctest: +SKIP
+
+Every loader returns a :class:`Dataset`: ``records`` for the filter (PARAM, ODOM with
+covariance, OBS), ``truth`` kept apart, ``start_pose`` in the ground-truth frame,
+per-dataset filter defaults and counts of everything dropped.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..errors import InputError
+from .base import Dataset, GroundTruth
+
+#: CLI name -> (module, one-line description)
+DATASETS = {
+    "victoria-park": ("victoria_park", "Victoria Park: car among trees, GPS truth (ACFR)"),
+    "car-park": ("carpark", "ACFR car park: raw laser, reflective beacons, GPS truth"),
+    "mrclam": ("mrclam", "UTIAS MRCLAM (resampled): any dataset folder, any robot, Vicon"),
+    "freiburg": ("freiburg", "Freiburg robot-mapping EKF-SLAM exercise (synthetic)"),
+}
+
+
+def load_dataset(name: str, path, *, robot: int | None = None, known_ids: bool = False,
+                 **options) -> Dataset:
+    """Load a dataset by its CLI name.
+
+    Parameters
+    ----------
+    name : {"victoria-park", "car-park", "mrclam", "freiburg"}
+    path : str or Path
+        The dataset folder.
+    robot : int, optional
+        MRCLAM robot number (default 1); an error for the other datasets.
+    known_ids : bool
+        Keep the dataset's own landmark ids on OBS (MRCLAM, Freiburg).
+    **options
+        Loader options (see each module's ``DEFAULTS``); None values are ignored.
+
+    Raises
+    ------
+    InputError
+        Unknown name, bad folder/file, or an option the loader does not have.
+    """
+    import importlib
+
+    if name not in DATASETS:
+        import difflib
+        close = difflib.get_close_matches(name, list(DATASETS), n=1)
+        hint = f"; did you mean '{close[0]}'?" if close else ""
+        raise InputError(f"unknown dataset {name!r} (expected one of: "
+                         f"{', '.join(DATASETS)}){hint}")
+    mod = importlib.import_module(f"{__name__}.{DATASETS[name][0]}")
+    options = {k: v for k, v in options.items() if v is not None}
+    if name == "mrclam":
+        return mod.load(path, robot=1 if robot is None else int(robot), known_ids=known_ids,
+                        **options)
+    if robot is not None:
+        raise InputError(f"--robot applies to mrclam only, not {name}", key="robot")
+    return mod.load(path, known_ids=known_ids, **options)
+
+
+def export_log(dataset: Dataset, path, *, with_truth: bool = True, with_ids: bool = True) -> int:
+    """Write a dataset as an event log (DESIGN §4.1), atomically.
+
+    Ground truth (LANDMARK, TRUTH) is included when ``with_truth``; GPS truth has no
+    heading, so its TRUTH records carry 0 and a comment says so.
+
+    Returns
+    -------
+    int
+        Number of records written.
+    """
+    from ..io.eventlog import write_log
+
+    recs = dataset.log_records(with_truth=with_truth)
+    comments = [f"dataset {dataset.name} from {Path(dataset.path).name}",
+                "start pose " + " ".join(f"{v:.6f}" for v in dataset.start_pose)
+                + f" at t {dataset.start_t}"]
+    if with_truth and dataset.truth.th is None and len(dataset.truth.t):
+        comments.append("truth-heading none (GPS): TRUTH th is 0")  # runner.TRUTH_NO_HEADING
+    comments += [f"note: {n}" for n in dataset.notes]
+    write_log(path, recs, with_ids=with_ids, comments=comments)
+    return len(recs)
+
+
+__all__ = ["DATASETS", "Dataset", "GroundTruth", "export_log", "load_dataset"]

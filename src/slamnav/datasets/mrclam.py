@@ -1,0 +1,259 @@
+"""UTIAS MRCLAM (the resampled release): any dataset folder, any robot.
+
+Cite: K. Leung, Y. Halpern, T. Barfoot, H. Liu, "The UTIAS multi-robot cooperative
+localization and mapping dataset", IJRR 30(8):969–974, 2011.
+
+Files read: ``Barcodes.dat`` (subject, barcode), ``Landmark_Groundtruth.dat``
+(subject, x, y, σx, σy), ``RobotN_Odometry.dat`` (t, v, ω), ``RobotN_Measurement.dat``
+(t, barcode, range, bearing), ``RobotN_Groundtruth.dat`` (t, x, y, θ; Vicon).
+Subjects that appear in ``Landmark_Groundtruth.dat`` are landmarks; every other
+subject in ``Barcodes.dat`` is a robot. Landmark ids in the records are subject numbers.
+
+Erratum check (documented for Dataset 1: the rows of subjects 11 and 17 swapped): every
+landmark sighting of every robot in the folder is projected from the Vicon pose into
+the world; a pair of landmarks whose sightings fall, in median, on each other's
+surveyed position (and not on their own) is swapped back, and a note says so. No
+subject numbers are hard-coded, so other datasets are checked the same way.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from ..geometry import wrap_angle
+from ..types import Obs
+from .base import (Dataset, GroundTruth, check_increasing, merge_by_time, need_file,
+                   need_folder, params_from, read_table)
+from .odometry import arc_increment, arc_increment_jac, fill_cuts, hold_grid, merge_steps
+
+#: Odometry noise per 0.02 s command sample: std = floor + frac·|command|. Fitted to
+#: Dataset 1 against Vicon (robust spread of 1 s and 10 s increments, all robots): the
+#: heading error while turning is ~40 % of the angle turned over 1 s and 0.008 rad/s
+#: standing still; the distance error ~0.011 m per second of driving at ~0.05 m/s.
+DEFAULTS = {
+    "sigma_v_mps": 0.05,
+    "sigma_v_frac": 0.5,
+    "sigma_omega_radps": 0.05,
+    "sigma_omega_frac": 3.0,
+    "max_odom_interval_s": 0.5,
+    "erratum_tol_m": 0.5,         # sightings this close (median) count as "on" a landmark
+    "fix_erratum": 1.0,           # 0 = report only
+}
+
+#: Filter defaults (SlamSettings keys). Measured against Vicon in the data README:
+#: range std ≈ 0.14 m, bearing std ≈ 1°, ~2 % outliers — inflated a little for them.
+SLAM_DEFAULTS = {"sigma_range_m": 0.15, "sigma_bearing_rad": 0.035}
+
+
+def robots_in(folder) -> list[int]:
+    """Robot numbers N with a ``RobotN_Odometry.dat`` in ``folder``."""
+    out = []
+    for p in Path(folder).glob("Robot*_Odometry.dat"):
+        m = re.fullmatch(r"Robot(\d+)_Odometry\.dat", p.name)
+        if m:
+            out.append(int(m.group(1)))
+    return sorted(out)
+
+
+def read_subjects(folder):
+    """Barcodes and the landmark survey.
+
+    Returns
+    -------
+    barcode_to_subject : dict int -> int
+    landmark_subjects : ndarray, shape (n,), int
+    landmark_xy : ndarray, shape (n, 2)
+    """
+    f_bar = need_file(folder, "Barcodes.dat")
+    f_lm = need_file(folder, "Landmark_Groundtruth.dat")
+    bar = read_table(f_bar, 2, ("subject", "barcode"))
+    lm = read_table(f_lm, 5, ("subject", "x", "y", "sx", "sy"))
+    if len(lm) == 0:
+        raise InputError("no landmarks", path=str(f_lm))
+    b2s = {}
+    for s, b in bar:
+        if int(b) in b2s:
+            raise InputError(f"barcode {int(b)} given twice", path=str(f_bar))
+        b2s[int(b)] = int(s)
+    return b2s, lm[:, 0].astype(int), lm[:, 1:3].copy()
+
+
+def _read_robot(folder, n):
+    f_odo = need_file(folder, f"Robot{n}_Odometry.dat")
+    f_mea = need_file(folder, f"Robot{n}_Measurement.dat")
+    f_gt = need_file(folder, f"Robot{n}_Groundtruth.dat")
+    odo = read_table(f_odo, 3, ("t", "v", "omega"))
+    mea = read_table(f_mea, 4, ("t", "barcode", "range", "bearing"))
+    gt = read_table(f_gt, 4, ("t", "x", "y", "theta"))
+    for arr, f in ((odo, f_odo), (gt, f_gt)):
+        if len(arr) < 2:
+            raise InputError("fewer than 2 rows", path=str(f))
+        check_increasing(arr[:, 0], f, "t")
+    check_increasing(mea[:, 0], f_mea, "t")
+    return odo, mea, gt
+
+
+def _interp_pose(gt, t):
+    th = np.unwrap(gt[:, 3])
+    return np.stack([np.interp(t, gt[:, 0], gt[:, 1]), np.interp(t, gt[:, 0], gt[:, 2]),
+                     wrap_angle(np.interp(t, gt[:, 0], th))], axis=1)
+
+
+def detect_swaps(sightings, lm_subjects, lm_xy, tol_m):
+    """Pairs of landmark subjects whose survey rows are swapped.
+
+    Parameters
+    ----------
+    sightings : dict subject -> ndarray (k, 2)
+        Sighting positions projected from ground truth, m.
+    lm_subjects : ndarray, shape (n,)
+    lm_xy : ndarray, shape (n, 2)
+    tol_m : float
+
+    Returns
+    -------
+    list of (int, int, float, float)
+        (subject a, subject b, median miss before, median miss after), each pair once.
+    """
+    idx = {int(s): k for k, s in enumerate(lm_subjects)}
+    med = {}
+    for s, pts in sightings.items():
+        if len(pts) >= 3 and s in idx:
+            med[s] = np.median(np.hypot(*(pts[:, None, :] - lm_xy[None]).transpose(2, 0, 1)),
+                               axis=0)
+    pairs = []
+    for a in sorted(med):
+        ia = idx[a]
+        if med[a][ia] <= tol_m:
+            continue
+        ib = int(np.argmin(med[a]))
+        b = int(lm_subjects[ib])
+        if b <= a or b not in med or med[a][ib] > tol_m:
+            continue
+        if med[b][ia] <= tol_m and med[b][ib] > tol_m:
+            before = max(med[a][ia], med[b][ib])
+            after = max(med[a][ib], med[b][ia])
+            pairs.append((a, b, float(before), float(after)))
+    return pairs
+
+
+def load(path, *, robot: int = 1, known_ids: bool = False, **options) -> Dataset:
+    """Load one robot of an MRCLAM dataset folder.
+
+    Parameters
+    ----------
+    path : str or Path
+        The dataset folder.
+    robot : int
+        Robot number N (``RobotN_*.dat``).
+    known_ids : bool
+        Put landmark subjects on the OBS records (known association).
+    **options
+        Overrides of :data:`DEFAULTS`.
+
+    Returns
+    -------
+    Dataset
+        Estimates are meant in the Vicon frame, starting at the robot's first
+        ground-truth pose.
+    """
+    opts = dict(DEFAULTS)
+    for k, v in options.items():
+        if k not in opts:
+            raise InputError(f"unknown MRCLAM option (expected one of: {', '.join(DEFAULTS)})",
+                             key=k)
+        if v is not None:
+            opts[k] = float(v)
+    folder = need_folder(path)
+    robots = robots_in(folder)
+    if robot not in robots:
+        raise InputError(f"no robot {robot} here (robots found: "
+                         f"{', '.join(map(str, robots)) or 'none'})", path=str(folder),
+                         key="robot")
+    b2s, lm_s, lm_xy = read_subjects(folder)
+    lm_set = set(int(s) for s in lm_s)
+    robot_subjects = set(s for s in b2s.values() if s not in lm_set)
+
+    data = {n: _read_robot(folder, n) for n in robots}
+    # erratum check over every robot's landmark sightings
+    sightings: dict[int, list] = {}
+    for n, (_, mea, gt) in data.items():
+        subj = np.array([b2s.get(int(b), -1) for b in mea[:, 1]], int)
+        sel = np.isin(subj, list(lm_set)) & (mea[:, 0] >= gt[0, 0]) & (mea[:, 0] <= gt[-1, 0])
+        if not np.any(sel):
+            continue
+        P = _interp_pose(gt, mea[sel, 0])
+        a = P[:, 2] + mea[sel, 3]
+        pts = np.stack([P[:, 0] + mea[sel, 2] * np.cos(a), P[:, 1] + mea[sel, 2] * np.sin(a)], 1)
+        for s in np.unique(subj[sel]):
+            sightings.setdefault(int(s), []).append(pts[subj[sel] == s])
+    sightings = {s: np.concatenate(v) for s, v in sightings.items()}
+    swaps = detect_swaps(sightings, lm_s, lm_xy, opts["erratum_tol_m"])
+    notes = []
+    lm_xy = lm_xy.copy()
+    for a, b, before, after in swaps:
+        verb = "swapped back" if opts["fix_erratum"] else "NOT fixed (fix_erratum=0)"
+        notes.append(f"erratum: Landmark_Groundtruth rows of subjects {a} and {b} are swapped "
+                     f"(sightings miss by {before:.2f} m median; {after:.2f} m after the swap); "
+                     f"{verb}")
+        if opts["fix_erratum"]:
+            ia, ib = int(np.flatnonzero(lm_s == a)[0]), int(np.flatnonzero(lm_s == b)[0])
+            lm_xy[[ia, ib]] = lm_xy[[ib, ia]]
+
+    odo, mea, gt = data[robot]
+    t_start = float(gt[0, 0])
+    t_end = float(min(odo[-1, 0], gt[-1, 0]))
+    counts = {"odometry_samples": int(len(odo)), "measurements": int(len(mea)),
+              "groundtruth_rows": int(len(gt))}
+    subj = np.array([b2s.get(int(b), -1) for b in mea[:, 1]], int)
+    is_robot = np.isin(subj, list(robot_subjects))
+    unknown = subj < 0
+    counts["dropped_other_robots"] = int(np.sum(is_robot))
+    counts["dropped_unknown_barcodes"] = int(np.sum(unknown))
+    counts["unknown_barcodes"] = sorted(set(int(b) for b in mea[unknown, 1]))
+    ok = ~is_robot & ~unknown
+    bad = ok & ~((mea[:, 2] > 0) & (np.abs(mea[:, 3]) <= np.pi))
+    counts["dropped_invalid"] = int(np.sum(bad))
+    ok &= ~bad
+    outside = ok & ((mea[:, 0] <= t_start) | (mea[:, 0] > t_end))
+    counts["dropped_outside_groundtruth"] = int(np.sum(outside))
+    ok &= ~outside
+    m = mea[ok]
+    ms = subj[ok]
+    counts["landmark_sightings"] = int(len(m))
+
+    if odo[0, 0] > t_start:
+        raise InputError(f"odometry starts at {odo[0, 0]} s, after the first ground-truth "
+                         f"pose at {t_start} s", path=str(folder / f"Robot{robot}_Odometry.dat"))
+    cuts = fill_cuts(np.unique(m[:, 0]), t_start, t_end, opts["max_odom_interval_s"])
+    grid, idx = hold_grid(odo[:, 0], cuts, t_start, t_end)
+    dt = np.diff(grid)
+    v, w = odo[idx, 1], odo[idx, 2]
+    s, dth = v * dt, w * dt
+    deltas = arc_increment(s, dth)
+    period = float(np.median(np.diff(odo[:, 0])))
+    sv = opts["sigma_v_mps"] + opts["sigma_v_frac"] * np.abs(v)
+    # per-sample stds scaled to the step: variance ∝ dt
+    Qu = np.zeros((len(dt), 2, 2))
+    Qu[:, 0, 0] = (sv * period) ** 2 * dt / period
+    sw = opts["sigma_omega_radps"] + opts["sigma_omega_frac"] * np.abs(w)
+    Qu[:, 1, 1] = (sw * period) ** 2 * dt / period
+    J = arc_increment_jac(s, dth)
+    Q = J @ Qu @ J.transpose(0, 2, 1)
+    odoms = merge_steps(grid, deltas, Q, cuts, floor_cov=np.diag([1e-8, 1e-8, 1e-8]))
+    counts["odom_records"] = len(odoms)
+
+    obs = [Obs(float(t), float(r), float(b), int(sj) if known_ids else None)
+           for (t, _, r, b), sj in zip(m, ms)]
+    records = params_from(SLAM_DEFAULTS) + merge_by_time(odoms, obs)
+    gsel = (gt[:, 0] >= t_start) & (gt[:, 0] <= t_end)
+    truth = GroundTruth(gt[gsel, 0], gt[gsel, 1:3], gt[gsel, 3], lm_s.copy(), lm_xy, "vicon")
+    if not swaps:
+        notes.append("erratum check: no swapped landmark rows found")
+    return Dataset("mrclam", str(folder), records, truth, t_start, gt[0, 1:4].copy(),
+                   slam_defaults=dict(SLAM_DEFAULTS), counts=counts, notes=tuple(notes),
+                   duration_s=t_end - t_start, distance_m=float(np.sum(np.abs(s))))

@@ -1,0 +1,138 @@
+"""Run EKF-SLAM on a loaded dataset, score it, and write a result directory.
+
+The library function behind ``slamnav dataset``: the CLI only parses options.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..config.base import load_settings
+from ..config.slam import SlamSettings
+from ..types import Obs, Odom
+from .base import Dataset
+from .odometry import dead_reckoning
+from .scoring import score
+
+#: Map-matching radius per dataset (unknown association), m: about half the smallest
+#: spacing of the true landmarks, so one estimate cannot match two.
+#: Comment marking a truth log whose TRUTH headings are placeholders (GPS).
+TRUTH_NO_HEADING = "truth-heading none (GPS): TRUTH th is 0"
+
+MATCH_RADIUS_M = {"car-park": 1.5, "mrclam": 0.5, "freiburg": 1.0, "victoria-park": 1.0}
+
+
+def dataset_settings(ds: Dataset, overrides: dict[str, Any] | None = None, *,
+                     known_ids: bool = False) -> SlamSettings:
+    """Filter settings for ``ds``: its documented defaults, the start pose, then overrides.
+
+    The association defaults to ``"known"`` with ``known_ids`` and to ``"nn"`` otherwise.
+    Overrides are ``SlamSettings`` keys (validated; a bad key raises ConfigError).
+    """
+    data: dict[str, Any] = dict(ds.slam_defaults)
+    data["association"] = "known" if known_ids else "nn"
+    data["initial_pose"] = tuple(float(v) for v in ds.start_pose)
+    data.update({k: v for k, v in (overrides or {}).items() if v is not None})
+    return load_settings(SlamSettings, data, source=f"{ds.name} settings")
+
+
+def dead_reckoning_track(ds: Dataset):
+    """Dead reckoning of ``ds`` from its start pose: ``(t (T,), poses (T, 3))``."""
+    t, p = dead_reckoning(ds.start_pose, [r for r in ds.records if isinstance(r, Odom)])
+    return np.r_[ds.start_t, t], np.vstack([ds.start_pose, p])
+
+
+@dataclass
+class DatasetRun:
+    """A SLAM run on a dataset with its scores.
+
+    Attributes
+    ----------
+    dataset : Dataset
+    settings : SlamSettings
+    run : slamnav.slam.SlamRun
+    metrics : dict
+        JSON-ready scores (see :func:`slamnav.datasets.scoring.score`) plus timing.
+    dr_t : ndarray, shape (T,)
+    dr_poses : ndarray, shape (T, 3)
+        Dead reckoning from the same start.
+    """
+    dataset: Dataset
+    settings: SlamSettings
+    run: Any
+    metrics: dict
+    dr_t: np.ndarray
+    dr_poses: np.ndarray
+
+
+def run_dataset(ds: Dataset, settings: SlamSettings, *, progress=None) -> DatasetRun:
+    """EKF-SLAM on ``ds`` and its scores against the dataset's ground truth.
+
+    The map is kept about 300 times over the run (for the landmarks-over-time figure
+    and ``map_history.npz``).
+    """
+    from ..slam import run_slam
+
+    t0, c0 = time.perf_counter(), time.process_time()
+    n_scans = len({r.t for r in ds.records if isinstance(r, Obs)})
+    snap = max(1, n_scans // 300)
+    run = run_slam(ds.records, settings, progress=progress, snapshot_every=snap)
+    wall = time.perf_counter() - t0
+    cpu = time.process_time() - c0
+    dr_t, dr_p = dead_reckoning_track(ds)
+    known = settings.association == "known"
+    metrics = score(run.times, run.poses, ds.truth, map_ids=run.map_ids,
+                    map_means=run.map_means, known_ids=known, dr_t=dr_t, dr_poses=dr_p,
+                    match_radius_m=MATCH_RADIUS_M.get(ds.name, 1.0))
+    metrics.update(dataset=ds.name, association=settings.association,
+                   landmarks_mapped=int(len(run.map_ids)), slam_wall_s=wall,
+                   slam_cpu_s=cpu,
+                   duration_s=ds.duration_s, distance_m=ds.distance_m,
+                   real_time_factor=(ds.duration_s / wall) if wall > 0 else None,
+                   filter_counts={k: (int(v) if isinstance(v, (int, np.integer)) else v)
+                                  for k, v in run.counts.items()},
+                   loader=ds.report())
+    return DatasetRun(ds, settings, run, metrics, dr_t, dr_p)
+
+
+def write_run(out_dir, res: DatasetRun, *, write_log: bool = False) -> list[str]:
+    """Write a result directory (figures are drawn by :mod:`slamnav.viz.datasets`).
+
+    Files: the DESIGN §4.2 set through :func:`slamnav.io.results.write_slam_result`
+    (poses.csv, map.csv, summary.json, trajectory.tum, map_history.npz),
+    ``metrics.json``, ``truth.txt`` (TRUTH/LANDMARK event log), ``dead_reckoning.csv``
+    and, with ``write_log``, ``log.txt`` (the records the filter read).
+
+    Returns
+    -------
+    list of str
+        Names written.
+    """
+    from ..io.atomic import write_json, write_text
+    from ..io.eventlog import write_log as _write_log
+    from ..io.results import write_slam_result
+
+    ds = res.dataset
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    write_slam_result(out, res.run, res.settings, extra={"dataset": ds.report()})
+    write_json(out / "metrics.json", res.metrics)
+    comments = [f"ground truth of {ds.name} ({ds.truth.kind})"]
+    if ds.truth.th is None and len(ds.truth.t):
+        comments.append(TRUTH_NO_HEADING)
+    _write_log(out / "truth.txt", ds.truth.records(), comments=comments)
+    lines = ["t,x,y,theta"] + [f"{t!r},{p[0]!r},{p[1]!r},{p[2]!r}"
+                               for t, p in zip(res.dr_t.tolist(), res.dr_poses.tolist())]
+    write_text(out / "dead_reckoning.csv", "\n".join(lines) + "\n")
+    names = ["poses.csv", "map.csv", "summary.json", "trajectory.tum", "metrics.json",
+             "truth.txt", "dead_reckoning.csv"]
+    if write_log:
+        from . import export_log
+        export_log(ds, out / "log.txt", with_truth=False)
+        names.append("log.txt")
+    return names

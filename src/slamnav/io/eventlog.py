@@ -1,0 +1,356 @@
+"""The event log, version 1 (DESIGN.md §4.1): a plain-text record per line.
+
+::
+
+    # slamnav-log 1
+    PARAM sigma_range 0.1
+    ODOM t dx dy dth [c11 c12 c13 c22 c23 c33]
+    OBS t range bearing [id]
+    TRUTH t x y th
+    LANDMARK id x y
+
+Fields are separated by white space, ``#`` starts a comment, blank lines are ignored
+and timed records (ODOM, OBS, TRUTH) come in non-decreasing time. Numbers are written
+with ``repr`` (the shortest string that reads back to the same float), so a write/read
+round trip is exact. The reader rejects every malformed line with
+:class:`~slamnav.errors.LogFormatError` naming ``file:line`` and the reason.
+"""
+
+from __future__ import annotations
+
+import io as _io
+import math
+from pathlib import Path
+from typing import Iterable, Iterator, Sequence
+
+import numpy as np
+
+from ..errors import LogFormatError
+from ..types import Landmark, Obs, Odom, Param, Record, Truth
+from .atomic import atomic_open
+
+LOG_VERSION = 1
+HEADER = f"# slamnav-log {LOG_VERSION}"
+KINDS = ("PARAM", "ODOM", "OBS", "TRUTH", "LANDMARK")
+
+_TRIU = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
+
+
+# ---------------------------------------------------------------- reading
+
+def _num(tok: str, what: str, path, lineno) -> float:
+    try:
+        v = float(tok)
+    except ValueError:
+        raise LogFormatError(f"{what} is not a number: {tok!r}", path=path,
+                             line=lineno) from None
+    if not math.isfinite(v):
+        raise LogFormatError(f"{what} is not finite: {tok!r}", path=path, line=lineno)
+    return v
+
+
+def _int(tok: str, what: str, path, lineno) -> int:
+    try:
+        return int(tok)
+    except ValueError:
+        raise LogFormatError(f"{what} is not an integer: {tok!r}", path=path,
+                             line=lineno) from None
+
+
+def _nfields(kind, fields, allowed, path, lineno):
+    if len(fields) - 1 not in allowed:
+        want = " or ".join(str(a) for a in allowed)
+        raise LogFormatError(f"{kind} needs {want} fields after the kind, got "
+                             f"{len(fields) - 1}", path=path, line=lineno)
+
+
+def _cov_from_triu(vals: Sequence[float]) -> np.ndarray:
+    c = np.empty((3, 3))
+    for (i, j), v in zip(_TRIU, vals):
+        c[i, j] = c[j, i] = v
+    return c
+
+
+def _is_pd(c: np.ndarray) -> bool:
+    try:
+        np.linalg.cholesky(c)
+    except np.linalg.LinAlgError:
+        return False
+    return True
+
+
+def parse_line(text: str, path=None, lineno: int | None = None, *,
+               skip_unknown: bool = False) -> Record | None:
+    """Parse one line of an event log.
+
+    Parameters
+    ----------
+    text : str
+        The line (without or with its newline).
+    path : str or Path, optional
+        The file, for error messages.
+    lineno : int, optional
+        1-based line number, for error messages.
+    skip_unknown : bool
+        Return None for an unknown record kind instead of raising.
+
+    Returns
+    -------
+    Record or None
+        None for a blank or comment-only line (or a skipped unknown kind).
+
+    Raises
+    ------
+    LogFormatError
+        Wrong field count, non-numeric or non-finite field, negative range,
+        non-integer id, ODOM covariance not positive definite, unknown kind.
+    """
+    path = None if path is None else str(path)
+    hash_at = text.find("#")
+    if hash_at >= 0:
+        text = text[:hash_at]
+    fields = text.split()
+    if not fields:
+        return None
+    kind = fields[0]
+    if kind == "ODOM":
+        _nfields(kind, fields, (4, 10), path, lineno)
+        t = _num(fields[1], "t", path, lineno)
+        delta = np.array([_num(fields[2], "dx", path, lineno),
+                          _num(fields[3], "dy", path, lineno),
+                          _num(fields[4], "dth", path, lineno)])
+        cov = None
+        if len(fields) == 11:
+            names = ("c11", "c12", "c13", "c22", "c23", "c33")
+            vals = [_num(f, n, path, lineno) for f, n in zip(fields[5:], names)]
+            cov = _cov_from_triu(vals)
+            if not _is_pd(cov):
+                raise LogFormatError("ODOM covariance is not positive definite",
+                                     path=path, line=lineno)
+        return Odom(t, delta, cov)
+    if kind == "OBS":
+        _nfields(kind, fields, (3, 4), path, lineno)
+        t = _num(fields[1], "t", path, lineno)
+        r = _num(fields[2], "range", path, lineno)
+        if r < 0.0:
+            raise LogFormatError(f"negative range {fields[2]}", path=path, line=lineno)
+        b = _num(fields[3], "bearing", path, lineno)
+        lid = _int(fields[4], "id", path, lineno) if len(fields) == 5 else None
+        return Obs(t, r, b, lid)
+    if kind == "TRUTH":
+        _nfields(kind, fields, (4,), path, lineno)
+        vals = [_num(f, n, path, lineno) for f, n in zip(fields[1:], ("t", "x", "y", "th"))]
+        return Truth(*vals)
+    if kind == "LANDMARK":
+        _nfields(kind, fields, (3,), path, lineno)
+        lid = _int(fields[1], "id", path, lineno)
+        return Landmark(lid, _num(fields[2], "x", path, lineno),
+                        _num(fields[3], "y", path, lineno))
+    if kind == "PARAM":
+        _nfields(kind, fields, (2,), path, lineno)
+        return Param(fields[1], _num(fields[2], "value", path, lineno))
+    if skip_unknown:
+        return None
+    raise LogFormatError(f"unknown record kind {kind[:40]!r} (expected one of "
+                         f"{', '.join(KINDS)})", path=path, line=lineno)
+
+
+def record_time(rec: Record) -> float | None:
+    """The time of a timed record (ODOM, OBS, TRUTH), else None."""
+    return getattr(rec, "t", None)
+
+
+def _check_version(line: str, path, lineno):
+    parts = line.split()
+    if len(parts) >= 2 and parts[0] == "#" and parts[1] == "slamnav-log":
+        if len(parts) < 3 or parts[2] != str(LOG_VERSION):
+            ver = parts[2] if len(parts) >= 3 else "?"
+            raise LogFormatError(f"unsupported log version {ver[:20]!r} "
+                                 f"(this reader knows {LOG_VERSION})", path=path, line=lineno)
+
+
+def iter_lines(lines: Iterable[bytes | str], path=None, *,
+               skip_unknown: bool = False) -> Iterator[Record]:
+    """Parse an iterable of lines (bytes or str), checking time order.
+
+    Parameters
+    ----------
+    lines : iterable of bytes or str
+    path : str, optional
+        Name used in error messages.
+    skip_unknown : bool
+        Skip unknown record kinds instead of raising.
+
+    Yields
+    ------
+    Record
+    """
+    path = None if path is None else str(path)
+    last_t = -math.inf
+    for lineno, raw in enumerate(lines, start=1):
+        if isinstance(raw, bytes):
+            try:
+                line = raw.decode("utf-8")
+            except UnicodeDecodeError:
+                raise LogFormatError("not UTF-8 text", path=path, line=lineno) from None
+        else:
+            line = raw
+        if lineno == 1:
+            _check_version(line, path, lineno)
+        rec = parse_line(line, path, lineno, skip_unknown=skip_unknown)
+        if rec is None:
+            continue
+        t = record_time(rec)
+        if t is not None:
+            if t < last_t:
+                raise LogFormatError(f"time goes backwards ({t!r} after {last_t!r})",
+                                     path=path, line=lineno)
+            last_t = t
+        yield rec
+
+
+def iter_log(path, skip_unknown: bool = False) -> Iterator[Record]:
+    """Read an event log lazily, one record at a time.
+
+    Parameters
+    ----------
+    path : str or Path
+    skip_unknown : bool
+        Skip unknown record kinds instead of raising.
+
+    Yields
+    ------
+    Record
+        ``Param``, ``Odom``, ``Obs``, ``Truth`` or ``Landmark``, in file order.
+
+    Raises
+    ------
+    LogFormatError
+        Missing or unreadable file, or a malformed line (with ``file:line``).
+    """
+    path = Path(path)
+    try:
+        fh = open(path, "rb")
+    except FileNotFoundError:
+        raise LogFormatError("file not found", path=str(path)) from None
+    except IsADirectoryError:
+        raise LogFormatError("is a directory, not a log file", path=str(path)) from None
+    except OSError as exc:
+        raise LogFormatError(f"cannot read: {exc.strerror or exc}", path=str(path)) from None
+    with fh:
+        # binary lines split on b"\n" only, so line numbers match what editors show
+        lines = (ln.rstrip(b"\r\n") for ln in fh)
+        yield from iter_lines(lines, str(path), skip_unknown=skip_unknown)
+
+
+def read_log(path, skip_unknown: bool = False) -> list[Record]:
+    """Read a whole event log (see :func:`iter_log`).
+
+    Returns
+    -------
+    list of Record
+    """
+    return list(iter_log(path, skip_unknown=skip_unknown))
+
+
+def parse_log_text(text: str, path: str | None = None,
+                   skip_unknown: bool = False) -> list[Record]:
+    """Parse a log held in a string (``path`` only names it in errors)."""
+    return list(iter_lines(text.split("\n"), path, skip_unknown=skip_unknown))
+
+
+# ---------------------------------------------------------------- writing
+
+def _f(v) -> str:
+    v = float(v)
+    if not math.isfinite(v):
+        raise ValueError(f"non-finite value {v!r} in a log record")
+    return repr(v)
+
+
+def format_record(rec: Record, with_ids: bool = True) -> str:
+    """One record as a log line (without newline); floats via ``repr`` (exact).
+
+    Parameters
+    ----------
+    rec : Record
+    with_ids : bool
+        Write OBS ids when present; False drops them (an unknown association).
+
+    Raises
+    ------
+    ValueError
+        A non-finite value, a negative range, or an unknown record type.
+    """
+    if isinstance(rec, Odom):
+        d = np.asarray(rec.delta, float).reshape(3)
+        s = f"ODOM {_f(rec.t)} {_f(d[0])} {_f(d[1])} {_f(d[2])}"
+        if rec.cov is not None:
+            c = np.asarray(rec.cov, float).reshape(3, 3)
+            s += " " + " ".join(_f(c[i, j]) for i, j in _TRIU)
+        return s
+    if isinstance(rec, Obs):
+        s = f"OBS {_f(rec.t)} {_f(rec.range)} {_f(rec.bearing)}"
+        if rec.range < 0.0:
+            raise ValueError(f"negative range {rec.range!r} in an OBS record")
+        if with_ids and rec.id is not None:
+            s += f" {int(rec.id)}"
+        return s
+    if isinstance(rec, Truth):
+        return f"TRUTH {_f(rec.t)} {_f(rec.x)} {_f(rec.y)} {_f(rec.th)}"
+    if isinstance(rec, Landmark):
+        return f"LANDMARK {int(rec.id)} {_f(rec.x)} {_f(rec.y)}"
+    if isinstance(rec, Param):
+        name = str(rec.name)
+        if not name or any(ch.isspace() for ch in name) or "#" in name:
+            raise ValueError(f"PARAM name {name!r} must be one word without '#'")
+        return f"PARAM {name} {_f(rec.value)}"
+    raise ValueError(f"not a log record: {type(rec).__name__}")
+
+
+def format_log(records: Iterable[Record], with_ids: bool = True,
+               comments: Sequence[str] = ()) -> str:
+    """The whole log as text: the version header, ``# comments``, one record a line."""
+    buf = _io.StringIO()
+    buf.write(HEADER + "\n")
+    for c in comments:
+        for ln in str(c).splitlines() or [""]:
+            buf.write(f"# {ln}\n")
+    last_t = -math.inf
+    for k, rec in enumerate(records):
+        t = record_time(rec)
+        if t is not None:
+            if t < last_t:
+                raise ValueError(f"record {k}: time goes backwards ({t!r} after {last_t!r})")
+            last_t = t
+        buf.write(format_record(rec, with_ids) + "\n")
+    return buf.getvalue()
+
+
+def write_log(path, records: Iterable[Record], with_ids: bool = True,
+              comments: Sequence[str] = ()) -> None:
+    """Write an event log atomically.
+
+    Parameters
+    ----------
+    path : str or Path
+    records : iterable of Record
+        In non-decreasing time (checked).
+    with_ids : bool
+        Keep OBS ids (True) or drop them (False: the association is unknown).
+    comments : sequence of str
+        Lines written as ``# ...`` after the header (e.g. scenario and seed).
+
+    Raises
+    ------
+    ValueError
+        A record that cannot be written (non-finite value, time going backwards).
+    """
+    text = format_log(records, with_ids=with_ids, comments=comments)
+    with atomic_open(path, "w") as fh:
+        fh.write(text)
+
+
+__all__ = ["HEADER", "KINDS", "LOG_VERSION", "format_log", "format_record", "iter_lines",
+           "iter_log", "parse_line", "parse_log_text", "read_log", "record_time",
+           "write_log"]

@@ -1,0 +1,129 @@
+"""Consistency: NEES of the pose and of the map, NIS, and their χ² acceptance bands.
+
+A filter is consistent when its errors match its covariance: then NEES ~ χ²(d) and
+NIS ~ χ²(dim z); the mean over N independent runs times N is χ²(N d).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..geometry import wrap_angle
+from .trajectory import interpolate_poses
+
+__all__ = ["pose_nees", "map_nees", "nis", "chi2_band", "chi2_interval"]
+
+
+def pose_nees(t_est, poses_est, covs_est, t_ref, poses_ref, min_det: float = 1e-30):
+    """NEES eᵀ P⁻¹ e of the pose at each estimate time (heading error wrapped).
+
+    Parameters
+    ----------
+    t_est : ndarray, shape (T,)
+    poses_est : ndarray, shape (T, 3)
+    covs_est : ndarray, shape (T, 3, 3)
+    t_ref, poses_ref : ndarray, shapes (R,), (R, 3)
+        Ground truth, interpolated at ``t_est``.
+    min_det : float
+        Rows whose covariance determinant is below this (e.g. the exact start pose)
+        are left out.
+
+    Returns
+    -------
+    t : ndarray, shape (m,)
+    nees : ndarray, shape (m,)
+        χ²(3) under a consistent filter.
+    """
+    t_est = np.asarray(t_est, float)
+    poses_est = np.asarray(poses_est, float).reshape(-1, 3)
+    covs = np.asarray(covs_est, float).reshape(-1, 3, 3)
+    t_ref = np.asarray(t_ref, float)
+    ok = (t_est >= t_ref[0] - 1e-9) & (t_est <= t_ref[-1] + 1e-9)
+    ok &= np.linalg.det(covs) > min_det
+    ref = interpolate_poses(t_ref, poses_ref, t_est[ok])
+    e = poses_est[ok] - ref
+    e[:, 2] = wrap_angle(e[:, 2])
+    sol = np.linalg.solve(covs[ok], e[..., None])[..., 0]
+    return t_est[ok], np.einsum("ij,ij->i", e, sol)
+
+
+def map_nees(means, covs, true_means):
+    """NEES of landmark estimates.
+
+    Parameters
+    ----------
+    means : ndarray, shape (n, 2)
+    covs : ndarray, shape (n, 2, 2) or (2n, 2n)
+        Per-landmark blocks (gives one χ²(2) value each) or the joint map covariance
+        P_m (gives one χ²(2n) value).
+    true_means : ndarray, shape (n, 2)
+        Matched true positions, same order.
+
+    Returns
+    -------
+    ndarray, shape (n,) or float
+    """
+    e = np.asarray(means, float).reshape(-1, 2) - np.asarray(true_means, float).reshape(-1, 2)
+    covs = np.asarray(covs, float)
+    if covs.ndim == 3:
+        sol = np.linalg.solve(covs, e[..., None])[..., 0]
+        return np.einsum("ij,ij->i", e, sol)
+    v = e.ravel()
+    return float(v @ np.linalg.solve(covs, v))
+
+
+def nis(nu, S, angle_index: int | None = 1):
+    """Normalised innovation squared νᵀ S⁻¹ ν (not its square root).
+
+    Parameters
+    ----------
+    nu : ndarray, shape (m, d) or (d,)
+        Innovations; component ``angle_index`` is wrapped (None: no angle).
+    S : ndarray, shape (m, d, d) or (d, d)
+
+    Returns
+    -------
+    ndarray, shape (m,) or float
+    """
+    nu = np.array(nu, float)
+    single = nu.ndim == 1
+    nu = nu.reshape(-1, nu.shape[-1])
+    S = np.asarray(S, float).reshape(-1, nu.shape[1], nu.shape[1])
+    if angle_index is not None:
+        nu[:, angle_index] = wrap_angle(nu[:, angle_index])
+    sol = np.linalg.solve(S, nu[..., None])[..., 0]
+    out = np.einsum("ij,ij->i", nu, sol)
+    return float(out[0]) if single else out
+
+
+def chi2_interval(dof: int, prob: float = 0.95):
+    """Two-sided interval of χ²(dof) holding ``prob`` of the mass: (lo, hi)."""
+    from scipy.stats import chi2
+    a = (1.0 - prob) / 2.0
+    return float(chi2.ppf(a, dof)), float(chi2.ppf(1.0 - a, dof))
+
+
+def chi2_band(dof: int, n_runs: int = 1, prob: float = 0.95):
+    """Acceptance band of the MEAN of ``n_runs`` independent χ²(dof) values.
+
+    Parameters
+    ----------
+    dof : int
+        Degrees of freedom of one value (3 for the pose NEES, 2 for the NIS).
+    n_runs : int
+        How many values are averaged.
+    prob : float
+        Two-sided probability.
+
+    Returns
+    -------
+    (lo, hi) : tuple of float
+
+    Examples
+    --------
+    >>> lo, hi = chi2_band(3, 50)
+    >>> round(lo, 3), round(hi, 3)
+    (2.36, 3.716)
+    """
+    lo, hi = chi2_interval(dof * n_runs, prob)
+    return lo / n_runs, hi / n_runs

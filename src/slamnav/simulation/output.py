@@ -1,0 +1,89 @@
+"""The files of a simulated run (``slamnav simulate NAME --out DIR``).
+
+- ``log.txt``: the event log (PARAM, ODOM with covariance, OBS; ids only with
+  ``with_ids``), no ground truth.
+- ``truth.txt``: LANDMARK and TRUTH records (an event log too).
+- ``scenario.toml``: the resolved settings with the seed used; loadable again.
+- ``simulation.json``: counts (steps, observations, false alarms, collisions).
+- ``scans.npz``: raw laser scans ``t (S,)``, ``angles (S, B)``, ``ranges (S, B)``
+  (laser scenarios with ``record_scans = true``).
+
+Every file is written atomically and byte-identically for the same scenario and seed.
+"""
+
+from __future__ import annotations
+
+import io as _io
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import tomli_w
+
+from ..config.base import to_toml_dict
+from ..io.atomic import write_bytes, write_json, write_text
+from ..io.eventlog import write_log
+from .run import SimRun
+
+
+def scenario_toml_text(scenario) -> str:
+    """The resolved scenario as TOML text (``load_scenario`` reads it back)."""
+    head = (f"# resolved settings of scenario {scenario.name!r}, seed {scenario.seed}\n"
+            f"# rerun: slamnav simulate scenario.toml --out DIR\n")
+    return head + tomli_w.dumps(to_toml_dict(scenario))
+
+
+def npz_bytes(arrays: dict) -> bytes:
+    """An ``.npz`` archive with fixed timestamps (``np.savez`` stamps the clock time)."""
+    buf = _io.BytesIO()
+    with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+        for name in sorted(arrays):
+            info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+            info.compress_type = zipfile.ZIP_DEFLATED
+            arr = _io.BytesIO()
+            np.lib.format.write_array(arr, np.ascontiguousarray(arrays[name]),
+                                      allow_pickle=False)
+            zf.writestr(info, arr.getvalue())
+    return buf.getvalue()
+
+
+def write_simulation(out_dir, run: SimRun, with_ids: bool = False) -> dict[str, Path]:
+    """Write a simulated run's files into ``out_dir`` (created if needed).
+
+    Parameters
+    ----------
+    out_dir : str or Path
+    run : SimRun
+    with_ids : bool
+        Write the true ids into the OBS records of ``log.txt`` (false alarms stay
+        without id), for ``slamnav slam --known-ids``.
+
+    Returns
+    -------
+    dict
+        File role → path (``log``, ``truth``, ``scenario``, ``summary``, maybe ``scans``).
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    sc = run.scenario
+    note = [f"simulated by slamnav: scenario {sc.name}, seed {sc.seed}, dt {sc.dt_s!r} s",
+            "ids: true association" if with_ids else "ids: none (association unknown)"]
+    paths = {"log": out / "log.txt", "truth": out / "truth.txt",
+             "scenario": out / "scenario.toml", "summary": out / "simulation.json"}
+    write_log(paths["log"], run.log_records(with_ids=with_ids), comments=note)
+    write_log(paths["truth"], run.truth,
+              comments=[f"ground truth of scenario {sc.name}, seed {sc.seed}"])
+    write_text(paths["scenario"], scenario_toml_text(sc))
+    summary = run.summary()
+    summary["with_ids"] = bool(with_ids)
+    write_json(paths["summary"], summary)
+    if run.scans:
+        paths["scans"] = out / "scans.npz"
+        write_bytes(paths["scans"], npz_bytes({
+            "t": np.array([s.t for s in run.scans], float),
+            "angles": np.stack([s.angles for s in run.scans]),
+            "ranges": np.stack([s.ranges for s in run.scans])}))
+    return paths
+
+
+__all__ = ["npz_bytes", "scenario_toml_text", "write_simulation"]

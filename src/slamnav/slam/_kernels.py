@@ -1,0 +1,420 @@
+"""In-place low-rank updates of the covariance buffer: the O(N²) heart of the EKF.
+
+Also the per-scan O(n) pieces (predicted measurements and S for every landmark, the
+Mahalanobis matrix, P Hᵀ from H's five columns per observation), compiled when numba
+is there, else vectorised numpy — the same numbers either way.
+
+``sub_outer(P, n, WT)`` does ``P[:n, :n] -= WT.T @ WT`` in place, one pass over the
+touched block, row by row; entry (i, j) and (j, i) are computed from the same products
+in the same order, so a symmetric P stays exactly symmetric. With numba installed
+(optional extra ``fast``) it is a compiled loop that works on a sub-block of a larger
+preallocated buffer, in one thread and outside any BLAS thread pool (issue 3 reports
+~16 ms stalls on 2 cores when numpy's and scipy's OpenBLAS pools spin against each
+other; with numba the hot path calls neither). Without numba: numpy's ``W @ W.T``
+(a syrk, exactly symmetric) and a subtraction, through numpy's BLAS only.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+__all__ = ["sub_outer", "sub_outer_numpy", "symmetrize", "predict_obs", "predict_obs_numpy",
+           "mahal_matrix", "mahal_matrix_numpy", "correct_prep", "correct_prep_numpy",
+           "gain_factor", "gain_factor_numpy", "fused_update", "fused_update_numpy",
+           "sensor_params",
+           "BACKEND"]
+
+
+def sub_outer_numpy(P, n, WT):
+    """Reference/fallback: ``P[:n, :n] -= WT.T @ WT`` with numpy.
+
+    Parameters
+    ----------
+    P : ndarray, shape (cap, cap)
+        Covariance buffer, modified in place.
+    n : int
+        Size of the active block.
+    WT : ndarray, shape (m, n)
+        Rank-m factor.
+    """
+    W = WT.T
+    P[:n, :n] -= W @ W.T
+
+
+def _wrap(a):
+    return (a + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def predict_obs_numpy(x, P, idx, R, sp):
+    """Predicted measurements and innovation covariances of landmarks ``idx``.
+
+    Parameters
+    ----------
+    x : ndarray, shape (cap,)
+        State buffer (robot pose first).
+    P : ndarray, shape (cap, cap)
+        Covariance buffer.
+    idx : ndarray, shape (m,) int
+        Landmark slots.
+    R : ndarray, shape (2, 2)
+    sp : ndarray, shape (5,)
+        Sensor world pose and d(sensor xy)/dθ: (sx, sy, sθ, dsx, dsy).
+
+    Returns
+    -------
+    zp : (m, 2), S : (m, 2, 2), Hx : (m, 2, 3), Hm : (m, 2, 2)
+
+    Notes
+    -----
+    H = [A(−I₂) | e | A] with A = H_m and e = ∂z/∂θ; with Σ = Cov(m − r_xy) and
+    c = Cov(m − r_xy, θ): S = AΣAᵀ + A c eᵀ + e cᵀAᵀ + e eᵀ P_θθ + R — O(1) per landmark.
+    """
+    m = idx.size
+    sx, sy, sth, dsx, dsy = (float(v) for v in sp)
+    j = 3 + 2 * idx
+    dx = x[j] - sx
+    dy = x[j + 1] - sy
+    q = dx * dx + dy * dy
+    d = np.sqrt(q)
+    zp = np.empty((m, 2))
+    zp[:, 0] = d
+    zp[:, 1] = _wrap(np.arctan2(dy, dx) - sth)
+    a00, a01, a10, a11 = dx / d, dy / d, -dy / q, dx / q
+    Hm = np.empty((m, 2, 2))
+    Hm[:, 0, 0], Hm[:, 0, 1], Hm[:, 1, 0], Hm[:, 1, 1] = a00, a01, a10, a11
+    e0 = -(dx * dsx + dy * dsy) / d
+    e1 = (dy * dsx - dx * dsy) / q - 1.0
+    Hx = np.empty((m, 2, 3))
+    Hx[:, :, :2] = -Hm
+    Hx[:, 0, 2] = e0
+    Hx[:, 1, 2] = e1
+    Pf = P.ravel()
+    cap = P.shape[1]
+    jj = j * cap + j
+    s00 = Pf[jj] - 2.0 * Pf[j] + P[0, 0]
+    s11 = Pf[jj + cap + 1] - 2.0 * Pf[cap + j + 1] + P[1, 1]
+    s01 = Pf[jj + 1] - Pf[j + 1] - Pf[cap + j] + P[0, 1]
+    c0 = Pf[2 * cap + j] - P[0, 2]
+    c1 = Pf[2 * cap + j + 1] - P[1, 2]
+    t00 = a00 * s00 + a01 * s01
+    t01 = a00 * s01 + a01 * s11
+    t10 = a10 * s00 + a11 * s01
+    t11 = a10 * s01 + a11 * s11
+    g0 = a00 * c0 + a01 * c1
+    g1 = a10 * c0 + a11 * c1
+    ptt = P[2, 2]
+    S = np.empty((m, 2, 2))
+    S[:, 0, 0] = t00 * a00 + t01 * a01 + 2.0 * g0 * e0 + e0 * e0 * ptt + R[0, 0]
+    S[:, 1, 1] = t10 * a10 + t11 * a11 + 2.0 * g1 * e1 + e1 * e1 * ptt + R[1, 1]
+    S[:, 0, 1] = t00 * a10 + t01 * a11 + g0 * e1 + e0 * g1 + e0 * e1 * ptt + R[0, 1]
+    S[:, 1, 0] = S[:, 0, 1]
+    return zp, S, Hx, Hm
+
+
+def mahal_matrix_numpy(z, zp, S):
+    """d²[i, j] = νᵀ S_j⁻¹ ν with ν = z_i − zp_j (bearing wrapped): shape (k, n)."""
+    nu0 = z[:, None, 0] - zp[None, :, 0]
+    nu1 = _wrap(z[:, None, 1] - zp[None, :, 1])
+    det = S[:, 0, 0] * S[:, 1, 1] - S[:, 0, 1] * S[:, 1, 0]
+    return (nu0 * nu0 * S[:, 1, 1] - 2.0 * nu0 * nu1 * S[:, 0, 1]
+            + nu1 * nu1 * S[:, 0, 0]) / det
+
+
+def correct_prep_numpy(P, N, slots, Hx, Hm, R):
+    """P Hᵀ (N, 2k) and S = H P Hᵀ + R (2k, 2k) for observations of landmarks ``slots``.
+
+    H has five nonzero columns per observation (robot and its landmark), so P Hᵀ is
+    read from those columns only.
+    """
+    k = slots.size
+    cols = np.empty(3 + 2 * k, dtype=np.int64)
+    cols[:3] = (0, 1, 2)
+    cols[3::2] = 3 + 2 * slots
+    cols[4::2] = 4 + 2 * slots
+    Hs = np.zeros((2 * k, 3 + 2 * k))
+    Hs[:, :3] = Hx.reshape(2 * k, 3)
+    q = np.arange(k)
+    r0, c0 = 2 * q, 3 + 2 * q
+    Hs[r0, c0] = Hm[:, 0, 0]
+    Hs[r0, c0 + 1] = Hm[:, 0, 1]
+    Hs[r0 + 1, c0] = Hm[:, 1, 0]
+    Hs[r0 + 1, c0 + 1] = Hm[:, 1, 1]
+    PHt = P[:N, cols] @ Hs.T
+    S = Hs @ PHt[cols]
+    S = 0.5 * (S + S.T)
+    S[r0, r0] += R[0, 0]
+    S[r0 + 1, r0 + 1] += R[1, 1]
+    S[r0, r0 + 1] += R[0, 1]
+    S[r0 + 1, r0] += R[1, 0]
+    return PHt, S
+
+
+def gain_factor_numpy(PHt, S, nu):
+    """With S = L Lᵀ: WT = L⁻¹ (P Hᵀ)ᵀ (2k, N) and y = L⁻¹ ν (2k,).
+
+    Then x += WTᵀ y and P -= WTᵀ WT is the EKF update. Raises ``LinAlgError`` when S
+    is not positive definite.
+    """
+    Linv = np.linalg.inv(np.linalg.cholesky(S))
+    return np.ascontiguousarray(Linv @ PHt.T), Linv @ nu
+
+
+def sensor_params(x, off):
+    """Sensor world pose and d(sensor xy)/dθ, (sx, sy, sθ, dsx, dsy), shape (5,)."""
+    c, s = np.cos(x[2]), np.sin(x[2])
+    ox, oy, oth = off[0], off[1], off[2]
+    return np.array([x[0] + c * ox - s * oy, x[1] + s * ox + c * oy, x[2] + oth,
+                     -s * ox - c * oy, c * ox - s * oy])
+
+
+def fused_update_numpy(x, P, N, slots, z, R, off):
+    """The whole EKF update for observations ``z`` (k, 2) of landmarks ``slots`` (k,).
+
+    Linearises at the current state, fuses all k observations at once, updates x and
+    P in place (P −= W Wᵀ) and returns the individual NIS of each observation before
+    the update, shape (k,). Raises ``LinAlgError`` if S is not positive definite.
+    """
+    zp, S1, Hx, Hm = predict_obs_numpy(x, P, slots, R, sensor_params(x, off))
+    d2 = np.diagonal(mahal_matrix_numpy(z, zp, S1)).copy()
+    nu = (z - zp).ravel()
+    nu[1::2] = _wrap(nu[1::2])
+    PHt, S = correct_prep_numpy(P, N, slots, Hx, Hm, R)
+    WT, y = gain_factor_numpy(PHt, S, nu)
+    x[:N] += WT.T @ y
+    x[2] = _wrap(x[2])
+    sub_outer_numpy(P, N, WT)
+    return d2
+
+
+def _symmetrize_numpy(P, n):
+    B = P[:n, :n]
+    B += B.T.copy()
+    B *= 0.5
+
+
+def _make_numba():
+    import numba
+
+    @numba.njit(cache=True, nogil=True, boundscheck=False)
+    def sub_outer_nb(P, n, WT):  # pragma: no cover - compiled
+        m = WT.shape[0]
+        for i in range(n):
+            row = P[i]
+            c = 0
+            # four columns (two observations) per pass over the row: fewer loads/stores
+            while c + 3 < m:
+                a0, a1, a2, a3 = WT[c, i], WT[c + 1, i], WT[c + 2, i], WT[c + 3, i]
+                w0, w1, w2, w3 = WT[c], WT[c + 1], WT[c + 2], WT[c + 3]
+                for j in range(n):
+                    row[j] -= (a0 * w0[j] + a1 * w1[j]) + (a2 * w2[j] + a3 * w3[j])
+                c += 4
+            while c + 1 < m:
+                a0, a1 = WT[c, i], WT[c + 1, i]
+                w0, w1 = WT[c], WT[c + 1]
+                for j in range(n):
+                    row[j] -= a0 * w0[j] + a1 * w1[j]
+                c += 2
+            if c < m:
+                a0 = WT[c, i]
+                w0 = WT[c]
+                for j in range(n):
+                    row[j] -= a0 * w0[j]
+
+    @numba.njit(cache=True, nogil=True, boundscheck=False)
+    def symmetrize_nb(P, n):  # pragma: no cover - compiled
+        for i in range(n):
+            for j in range(i):
+                v = 0.5 * (P[i, j] + P[j, i])
+                P[i, j] = v
+                P[j, i] = v
+
+    @numba.njit(cache=True, nogil=True, boundscheck=False)
+    def wrap1(a):  # pragma: no cover - compiled
+        return (a + np.pi) % (2.0 * np.pi) - np.pi
+
+    @numba.njit(cache=True, nogil=True, boundscheck=False)
+    def predict_obs_nb(x, P, idx, R, sp):  # pragma: no cover - compiled
+        m = idx.size
+        sx, sy, sth, dsx, dsy = sp[0], sp[1], sp[2], sp[3], sp[4]
+        zp = np.empty((m, 2))
+        S = np.empty((m, 2, 2))
+        Hx = np.empty((m, 2, 3))
+        Hm = np.empty((m, 2, 2))
+        p00, p01, p02, p11, p12, ptt = P[0, 0], P[0, 1], P[0, 2], P[1, 1], P[1, 2], P[2, 2]
+        for r in range(m):
+            j = 3 + 2 * idx[r]
+            dx = x[j] - sx
+            dy = x[j + 1] - sy
+            q = dx * dx + dy * dy
+            d = np.sqrt(q)
+            zp[r, 0] = d
+            zp[r, 1] = wrap1(np.arctan2(dy, dx) - sth)
+            a00, a01, a10, a11 = dx / d, dy / d, -dy / q, dx / q
+            e0 = -(dx * dsx + dy * dsy) / d
+            e1 = (dy * dsx - dx * dsy) / q - 1.0
+            Hm[r, 0, 0], Hm[r, 0, 1], Hm[r, 1, 0], Hm[r, 1, 1] = a00, a01, a10, a11
+            Hx[r, 0, 0], Hx[r, 0, 1], Hx[r, 0, 2] = -a00, -a01, e0
+            Hx[r, 1, 0], Hx[r, 1, 1], Hx[r, 1, 2] = -a10, -a11, e1
+            s00 = P[j, j] - 2.0 * P[0, j] + p00
+            s11 = P[j + 1, j + 1] - 2.0 * P[1, j + 1] + p11
+            s01 = P[j, j + 1] - P[0, j + 1] - P[1, j] + p01
+            c0 = P[2, j] - p02
+            c1 = P[2, j + 1] - p12
+            t00 = a00 * s00 + a01 * s01
+            t01 = a00 * s01 + a01 * s11
+            t10 = a10 * s00 + a11 * s01
+            t11 = a10 * s01 + a11 * s11
+            g0 = a00 * c0 + a01 * c1
+            g1 = a10 * c0 + a11 * c1
+            S[r, 0, 0] = t00 * a00 + t01 * a01 + 2.0 * g0 * e0 + e0 * e0 * ptt + R[0, 0]
+            S[r, 1, 1] = t10 * a10 + t11 * a11 + 2.0 * g1 * e1 + e1 * e1 * ptt + R[1, 1]
+            s_01 = t00 * a10 + t01 * a11 + g0 * e1 + e0 * g1 + e0 * e1 * ptt + R[0, 1]
+            S[r, 0, 1] = s_01
+            S[r, 1, 0] = s_01
+        return zp, S, Hx, Hm
+
+    @numba.njit(cache=True, nogil=True, boundscheck=False)
+    def mahal_matrix_nb(z, zp, S):  # pragma: no cover - compiled
+        k, n = z.shape[0], zp.shape[0]
+        out = np.empty((k, n))
+        for j in range(n):
+            s00, s01, s11 = S[j, 0, 0], S[j, 0, 1], S[j, 1, 1]
+            det = s00 * s11 - s01 * S[j, 1, 0]
+            for i in range(k):
+                v0 = z[i, 0] - zp[j, 0]
+                v1 = wrap1(z[i, 1] - zp[j, 1])
+                out[i, j] = (v0 * v0 * s11 - 2.0 * v0 * v1 * s01 + v1 * v1 * s00) / det
+        return out
+
+    @numba.njit(cache=True, nogil=True, boundscheck=False)
+    def correct_prep_nb(P, N, slots, Hx, Hm, R):  # pragma: no cover - compiled
+        k = slots.size
+        PHt = np.empty((N, 2 * k))
+        for i in range(N):
+            r0, r1, r2 = P[i, 0], P[i, 1], P[i, 2]
+            for q in range(k):
+                j = 3 + 2 * slots[q]
+                m0, m1 = P[i, j], P[i, j + 1]
+                for a in range(2):
+                    PHt[i, 2 * q + a] = (r0 * Hx[q, a, 0] + r1 * Hx[q, a, 1] + r2 * Hx[q, a, 2]
+                                         + m0 * Hm[q, a, 0] + m1 * Hm[q, a, 1])
+        S = np.empty((2 * k, 2 * k))
+        for q in range(k):
+            j = 3 + 2 * slots[q]
+            for a in range(2):
+                for c in range(2 * k):
+                    S[2 * q + a, c] = (Hx[q, a, 0] * PHt[0, c] + Hx[q, a, 1] * PHt[1, c]
+                                       + Hx[q, a, 2] * PHt[2, c] + Hm[q, a, 0] * PHt[j, c]
+                                       + Hm[q, a, 1] * PHt[j + 1, c])
+        for a in range(2 * k):
+            for c in range(a):
+                v = 0.5 * (S[a, c] + S[c, a])
+                S[a, c] = v
+                S[c, a] = v
+        for q in range(k):
+            S[2 * q, 2 * q] += R[0, 0]
+            S[2 * q + 1, 2 * q + 1] += R[1, 1]
+            S[2 * q, 2 * q + 1] += R[0, 1]
+            S[2 * q + 1, 2 * q] += R[1, 0]
+        return PHt, S
+
+    @numba.njit(cache=True, nogil=True, boundscheck=False)
+    def gain_factor_nb(PHt, S, nu):  # pragma: no cover - compiled
+        m = S.shape[0]
+        N = PHt.shape[0]
+        L = np.zeros((m, m))
+        for i in range(m):
+            for j in range(i + 1):
+                acc = S[i, j]
+                for c in range(j):
+                    acc -= L[i, c] * L[j, c]
+                if i == j:
+                    if acc <= 0.0:
+                        return np.empty((0, N)), np.empty(0), False
+                    L[i, i] = np.sqrt(acc)
+                else:
+                    L[i, j] = acc / L[j, j]
+        WT = np.empty((m, N))
+        y = np.empty(m)
+        for i in range(m):
+            inv = 1.0 / L[i, i]
+            acc = nu[i]
+            for c in range(i):
+                acc -= L[i, c] * y[c]
+            y[i] = acc * inv
+        for n in range(N):
+            for i in range(m):
+                acc = PHt[n, i]
+                for c in range(i):
+                    acc -= L[i, c] * WT[c, n]
+                WT[i, n] = acc / L[i, i]
+        return WT, y, True
+
+    def gain_factor_w(PHt, S, nu):
+        WT, y, ok = gain_factor_nb(PHt, S, nu)
+        if not ok:
+            raise np.linalg.LinAlgError("innovation covariance is not positive definite")
+        return WT, y
+
+    @numba.njit(cache=True, nogil=True, boundscheck=False)
+    def fused_update_nb(x, P, N, slots, z, R, off):  # pragma: no cover - compiled
+        c, s = np.cos(x[2]), np.sin(x[2])
+        sp = np.empty(5)
+        sp[0] = x[0] + c * off[0] - s * off[1]
+        sp[1] = x[1] + s * off[0] + c * off[1]
+        sp[2] = x[2] + off[2]
+        sp[3] = -s * off[0] - c * off[1]
+        sp[4] = c * off[0] - s * off[1]
+        zp, S1, Hx, Hm = predict_obs_nb(x, P, slots, R, sp)
+        k = slots.size
+        d2 = np.empty(k)
+        nu = np.empty(2 * k)
+        for q in range(k):
+            v0 = z[q, 0] - zp[q, 0]
+            v1 = wrap1(z[q, 1] - zp[q, 1])
+            nu[2 * q] = v0
+            nu[2 * q + 1] = v1
+            s00, s01, s11 = S1[q, 0, 0], S1[q, 0, 1], S1[q, 1, 1]
+            d2[q] = (v0 * v0 * s11 - 2.0 * v0 * v1 * s01 + v1 * v1 * s00) / (
+                s00 * s11 - s01 * s01)
+        PHt, S = correct_prep_nb(P, N, slots, Hx, Hm, R)
+        WT, y, ok = gain_factor_nb(PHt, S, nu)
+        if not ok:
+            return d2, False
+        m = 2 * k
+        for n in range(N):
+            acc = 0.0
+            for i in range(m):
+                acc += WT[i, n] * y[i]
+            x[n] += acc
+        x[2] = wrap1(x[2])
+        sub_outer_nb(P, N, WT)
+        return d2, True
+
+    def fused_update_w(x, P, N, slots, z, R, off):
+        d2, ok = fused_update_nb(x, P, N, slots, z, R, off)
+        if not ok:
+            raise np.linalg.LinAlgError("innovation covariance is not positive definite")
+        return d2
+
+    return (sub_outer_nb, symmetrize_nb, predict_obs_nb, mahal_matrix_nb, correct_prep_nb,
+            gain_factor_w, fused_update_w)
+
+
+BACKEND = "numpy"
+sub_outer = sub_outer_numpy
+symmetrize = _symmetrize_numpy
+predict_obs = predict_obs_numpy
+mahal_matrix = mahal_matrix_numpy
+correct_prep = correct_prep_numpy
+gain_factor = gain_factor_numpy
+fused_update = fused_update_numpy
+if os.environ.get("SLAMNAV_NO_NUMBA", "") in ("", "0"):
+    try:
+        (sub_outer, symmetrize, predict_obs, mahal_matrix, correct_prep,
+         gain_factor, fused_update) = _make_numba()
+        BACKEND = "numba"
+    except Exception:  # numba missing or broken: the numpy path is always correct
+        pass

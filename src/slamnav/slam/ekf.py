@@ -1,0 +1,570 @@
+"""EKF-SLAM as in chapter 2 of the thesis, with O(N²) updates in a preallocated buffer.
+
+State x_a = [x_r; x_m] (3 + 2n,), covariance P_a = [[P_r, P_rm], [P_rmᵀ, P_m]], both
+kept in buffers with spare capacity that double when full.
+
+* predict (§2.3) touches the robot block only: P_r ← G P_r Gᵀ + G_δ P_δ G_δᵀ at once,
+  while P_rm ← G P_rm is deferred — successive predictions only left-multiply P_rm,
+  so their Jacobians are multiplied together (3×3) and applied once, when an update
+  or an augmentation needs the cross block. A prediction costs O(1).
+* update (§2.4.1): H touches five columns per observation; P Hᵀ is gathered from those
+  columns, S = H P Hᵀ + R, W = P Hᵀ L⁻ᵀ with S = L Lᵀ, then x += W L⁻¹ν and
+  P -= W Wᵀ in place (one pass; see :mod:`._kernels`), never a dense (I − KH)P.
+  Joseph form optional. Batch (one stacked update per time step) or sequential.
+* augmentation (§2.4.2): with ∇g_xr and ∇g_z, O(N).
+* association (§2.4.3): χ²(2) gate, Bailey's second gate, NN or JCBB, or known ids.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from ..config.slam import SlamSettings
+from ..errors import InputError
+from ..geometry import wrap_angle
+from ..models.noise import odometry_cov
+from ..types import Odom
+from . import _kernels
+from .association import jcbb, nearest_neighbour
+
+__all__ = ["EkfSlam", "Decision", "DEFAULT_SIGMA_RANGE_M", "DEFAULT_SIGMA_BEARING_RAD"]
+
+DEFAULT_SIGMA_RANGE_M = 0.1
+_TWO_PI = 2.0 * math.pi
+DEFAULT_SIGMA_BEARING_RAD = 0.0175
+
+
+@dataclass(frozen=True, slots=True)
+class Decision:
+    """What the filter did with one observation of a time step.
+
+    Attributes
+    ----------
+    index : int
+        Row of the observation in the ``z`` given to :meth:`EkfSlam.update`.
+    kind : str
+        ``"matched"`` (fused with a landmark), ``"new"`` (started a landmark),
+        ``"ambiguous"`` (unmatched but inside the second gate: dropped),
+        ``"dropped"`` (unknown id in known mode, or closer than ``min_range_m``).
+    landmark_id : int or None
+        The landmark matched or created.
+    d2 : float
+        Mahalanobis distance² (the NIS) of the match, or of the nearest landmark for
+        unmatched observations (inf if the map is empty).
+    """
+    index: int
+    kind: str
+    landmark_id: int | None
+    d2: float
+
+
+class EkfSlam:
+    """Incremental EKF-SLAM.
+
+    Parameters
+    ----------
+    settings : SlamSettings, optional
+        Association, gates, noise, update form, landmark management. ``sigma_range_m``
+        and ``sigma_bearing_rad`` left ``None`` mean 0.1 m and 0.0175 rad.
+
+    Examples
+    --------
+    >>> ekf = EkfSlam(SlamSettings(association="known", sigma_range_m=0.1,
+    ...                            sigma_bearing_rad=0.01))
+    >>> ekf.predict(Odom(0.1, np.array([1.0, 0.0, 0.0]), np.diag([1e-2, 1e-2, 1e-3])))
+    >>> [d.kind for d in ekf.update(0.1, np.array([[2.0, 0.0]]), ids=[7])]
+    ['new']
+    >>> ids, means, covs = ekf.landmarks()
+    >>> ids.tolist(), means.round(6).tolist()
+    ([7], [[3.0, 0.0]])
+    """
+
+    def __init__(self, settings: SlamSettings | None = None):
+        s = settings if settings is not None else SlamSettings()
+        self.settings = s
+        sr = s.sigma_range_m if s.sigma_range_m is not None else DEFAULT_SIGMA_RANGE_M
+        sb = s.sigma_bearing_rad if s.sigma_bearing_rad is not None else DEFAULT_SIGMA_BEARING_RAD
+        self.R = np.diag([sr * sr, sb * sb])
+        off = np.asarray(s.sensor_offset, float)
+        self._offset = None if not off.any() else off
+        self._offset_arr = off.copy()
+        self._gate = s.gate_d2
+        self._gate2 = s.new_gate_d2
+        self._noise = s.odometry_noise.model_dump()
+        cap = 3 + 2 * s.initial_capacity
+        self._x = np.zeros(cap)
+        self._P = np.zeros((cap, cap))
+        self._x[:3] = s.initial_pose
+        self._x[2] = wrap_angle(self._x[2])
+        self._P[:3, :3] = np.diag(np.square(s.initial_pose_std))
+        self._n = 0
+        self._ids = np.zeros(s.initial_capacity, dtype=np.int64)
+        self._seen = np.zeros(s.initial_capacity, dtype=np.int64)   # sightings
+        self._born = np.zeros(s.initial_capacity, dtype=np.int64)   # scan of creation
+        self._slot_of: dict[int, int] = {}
+        self._next_id = 0
+        self._ab = [0.0, 0.0]     # deferred predict Jacobian of P_rm (see predict)
+        self._dirty = False
+        self._scan = 0
+        self.t = 0.0
+        self.counts = {"predict": 0, "scans": 0, "obs": 0, "matched": 0, "new": 0,
+                       "ambiguous": 0, "dropped": 0, "removed": 0, "jcbb_fallback": 0}
+        self.nis: list[float] = []
+        self.nis_t: list[float] = []
+
+    # ------------------------------------------------------------------ views
+    @property
+    def n_landmarks(self) -> int:
+        """Number of landmarks in the state (provisional ones included)."""
+        return self._n
+
+    @property
+    def dim(self) -> int:
+        """State dimension 3 + 2n."""
+        return 3 + 2 * self._n
+
+    @property
+    def pose(self) -> np.ndarray:
+        """Robot pose estimate, shape (3,), a copy (m, m, rad)."""
+        return self._x[:3].copy()
+
+    @property
+    def pose_cov(self) -> np.ndarray:
+        """Robot pose covariance P_r, shape (3, 3), a copy."""
+        return self._P[:3, :3].copy()
+
+    @property
+    def state(self) -> np.ndarray:
+        """Read-only view of x_a, shape (3 + 2n,)."""
+        v = self._x[:self.dim]
+        v = v.view()
+        v.flags.writeable = False
+        return v
+
+    @property
+    def cov(self) -> np.ndarray:
+        """Read-only view of P_a, shape (3 + 2n, 3 + 2n)."""
+        self._flush()
+        v = self._P[:self.dim, :self.dim].view()
+        v.flags.writeable = False
+        return v
+
+    @property
+    def landmark_ids(self) -> np.ndarray:
+        """Ids of the landmarks in state order, shape (n,) (a copy)."""
+        return self._ids[:self._n].copy()
+
+    def confirmed_mask(self) -> np.ndarray:
+        """Which landmarks are confirmed, shape (n,) bool."""
+        k = self.settings.confirm_after
+        if k <= 0:
+            return np.ones(self._n, bool)
+        return self._seen[:self._n] >= k
+
+    def landmarks(self, include_provisional: bool = False):
+        """The map.
+
+        Parameters
+        ----------
+        include_provisional : bool
+            Also return landmarks not yet confirmed.
+
+        Returns
+        -------
+        ids : ndarray, shape (n,) int
+        means : ndarray, shape (n, 2), m
+        covs : ndarray, shape (n, 2, 2), m²
+        """
+        n = self._n
+        means = self._x[3:3 + 2 * n].reshape(n, 2).copy()
+        i = 3 + 2 * np.arange(n)
+        covs = np.empty((n, 2, 2))
+        covs[:, 0, 0] = self._P[i, i]
+        covs[:, 0, 1] = self._P[i, i + 1]
+        covs[:, 1, 0] = self._P[i + 1, i]
+        covs[:, 1, 1] = self._P[i + 1, i + 1]
+        ids = self._ids[:n].copy()
+        if not include_provisional:
+            keep = self.confirmed_mask()
+            ids, means, covs = ids[keep], means[keep], covs[keep]
+        return ids, means, covs
+
+    # ------------------------------------------------------------------ predict
+    def predict(self, odom: Odom) -> None:
+        """Predict with an odometry increment (thesis §2.3), O(1).
+
+        P_r ← G P_r Gᵀ + G_δ P_δ G_δᵀ now; P_rm ← G P_rm is deferred (see the module
+        notes). G = I + u e₃ᵀ with u = (−dx sinφ − dy cosφ, dx cosφ − dy sinφ, 0), so
+        products of such G keep that form and the deferral is two running sums.
+
+        Parameters
+        ----------
+        odom : Odom
+            ``delta`` (3,) in the robot frame at the previous pose; ``cov`` (3, 3) or
+            None for the settings' odometry noise model.
+        """
+        d = odom.delta
+        dx, dy, dth = float(d[0]), float(d[1]), float(d[2])
+        Pd = odom.cov if odom.cov is not None else odometry_cov(d, **self._noise)
+        x = self._x
+        c, s = math.cos(x[2]), math.sin(x[2])
+        ua = -dx * s - dy * c
+        ub = dx * c - dy * s
+        x[0] += c * dx - s * dy
+        x[1] += s * dx + c * dy
+        x[2] = (float(x[2]) + dth + math.pi) % _TWO_PI - math.pi   # wrap_angle, inlined
+        # P_r ← G P_r Gᵀ:  P_ij + u_i p_j + p_i u_j + p22 u_i u_j with p = P[:, 2]
+        Pr = self._P[:3, :3]
+        (p00, p01, p02), (_, p11, p12), (_, _, p22) = Pr.tolist()
+        n00 = p00 + 2 * ua * p02 + p22 * ua * ua
+        n01 = p01 + ua * p12 + p02 * ub + p22 * ua * ub
+        n11 = p11 + 2 * ub * p12 + p22 * ub * ub
+        n02 = p02 + ua * p22
+        n12 = p12 + ub * p22
+        # + G_δ P_δ G_δᵀ (rotation of the increment's covariance into the world frame)
+        (q00, q01, q02), (_, q11, q12), (_, _, q22) = np.asarray(Pd, float).tolist()
+        r00 = c * c * q00 - 2 * c * s * q01 + s * s * q11
+        r11 = s * s * q00 + 2 * c * s * q01 + c * c * q11
+        r01 = c * s * (q00 - q11) + (c * c - s * s) * q01
+        r02 = c * q02 - s * q12
+        r12 = s * q02 + c * q12
+        Pr[:] = ((n00 + r00, n01 + r01, n02 + r02), (n01 + r01, n11 + r11, n12 + r12),
+                 (n02 + r02, n12 + r12, p22 + q22))
+        if self._n:
+            self._ab[0] += ua
+            self._ab[1] += ub
+            self._dirty = True
+        self.counts["predict"] += 1
+        self.t = float(odom.t)
+
+    def predict_pose(self, new_pose, G_x, Q) -> None:
+        """Generic prediction for any motion model x_r ← f(x_r, u), O(n).
+
+        Parameters
+        ----------
+        new_pose : ndarray, shape (3,)
+            f(x_r, u).
+        G_x : ndarray, shape (3, 3)
+            ∂f/∂x_r.
+        Q : ndarray, shape (3, 3)
+            Process noise mapped to the pose, e.g. G_u M G_uᵀ.
+        """
+        self._flush()
+        G = np.asarray(G_x, float)
+        self._x[:3] = new_pose
+        self._x[2] = wrap_angle(float(self._x[2]))
+        P = self._P
+        Pr = P[:3, :3]
+        Pr[:] = G @ Pr @ G.T + np.asarray(Q, float)
+        Pr[:] = 0.5 * (Pr + Pr.T)
+        N = self.dim
+        if self._n:
+            blk = G @ P[:3, 3:N]
+            P[:3, 3:N] = blk
+            P[3:N, :3] = blk.T
+        self.counts["predict"] += 1
+
+    def _flush(self):
+        """Apply the deferred predict Jacobians to the cross block P_rm, O(n)."""
+        if not self._dirty:
+            return
+        N = self.dim
+        P = self._P
+        a, b = self._ab
+        P[0, 3:N] += a * P[2, 3:N]
+        P[1, 3:N] += b * P[2, 3:N]
+        P[3:N, 0] = P[0, 3:N]
+        P[3:N, 1] = P[1, 3:N]
+        self._ab = [0.0, 0.0]
+        self._dirty = False
+
+    # ------------------------------------------------------------------ update
+    def update(self, t: float, z, ids: Sequence[int] | None = None) -> list[Decision]:
+        """Absorb all observations of one time step (§2.4): associate, correct, add.
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        z : ndarray, shape (k, 2)
+            (range m, bearing rad) per observation.
+        ids : sequence of int, shape (k,), optional
+            Known landmark ids (required when ``association == "known"``; ignored
+            otherwise). None or a negative id marks an observation without one.
+
+        Returns
+        -------
+        list of Decision
+            One per observation, in input order.
+        """
+        z = np.asarray(z, dtype=float).reshape(-1, 2)
+        k = z.shape[0]
+        self.t = float(t)
+        self.counts["scans"] += 1
+        self.counts["obs"] += k
+        decisions: list[Decision | None] = [None] * k
+        ok = z[:, 0] >= self.settings.min_range_m
+        for i in np.flatnonzero(~ok):
+            decisions[i] = Decision(int(i), "dropped", None, math.inf)
+        self._flush()
+        known = self.settings.association == "known"
+        if known:
+            if ids is None:
+                raise InputError("association 'known' needs landmark ids on the observations",
+                                 key="slam.association")
+            pairs, new = self._associate_known(z, ids, ok, decisions)
+        else:
+            pairs, new = self._associate_auto(z, ok, decisions)
+        if pairs:
+            d2 = self._correct(z, pairs)
+            if known:
+                pairs = [(i, slot, float(d)) for (i, slot, _), d in zip(pairs, d2)]
+                for i, slot, d in pairs:
+                    decisions[i] = Decision(i, "matched", int(self._ids[slot]), d)
+        for i, lid in new:
+            self._augment(z[i], lid)
+            decisions[i] = Decision(int(i), "new", int(lid), decisions[i].d2
+                                    if decisions[i] is not None else math.inf)
+        self._manage(pairs, t)
+        self._scan += 1
+        for d in decisions:
+            self.counts[d.kind] += 1
+        return decisions  # type: ignore[return-value]
+
+    def _associate_known(self, z, ids, ok, decisions):
+        ids = list(ids)
+        if len(ids) != z.shape[0]:
+            raise ValueError("ids must have one entry per observation")
+        pairs, new, used = [], [], set()
+        for i, lid in enumerate(ids):
+            if not ok[i]:
+                continue
+            if lid is None or int(lid) < 0 or int(lid) in used:
+                decisions[i] = Decision(i, "dropped", None, math.inf)
+                continue
+            lid = int(lid)
+            used.add(lid)
+            slot = self._slot_of.get(lid)
+            if slot is None:
+                new.append((i, lid))
+            else:
+                pairs.append((i, slot, math.nan))
+        return pairs, new
+
+    def _associate_auto(self, z, ok, decisions):
+        rows = np.flatnonzero(ok)
+        new = []
+        if self._n == 0:
+            for i in rows:
+                new.append((int(i), self._take_id()))
+            return [], new
+        zp, S, Hx, Hm = self._predict_obs(None)
+        zz = z[rows]
+        d2 = _kernels.mahal_matrix(np.ascontiguousarray(zz), zp, S)  # (k, n)
+        k = len(rows)
+        if self.settings.association == "jcbb" and 1 < k <= self.settings.jcbb_max_obs:
+            assign = self._jcbb(zz, zp, d2, Hx, Hm)
+            if assign is None:
+                self.counts["jcbb_fallback"] += 1
+                assign = nearest_neighbour(d2, self._gate)
+        else:
+            if self.settings.association == "jcbb" and k > 1:
+                self.counts["jcbb_fallback"] += 1
+            assign = nearest_neighbour(d2, self._gate)
+        pairs = []
+        dmin = d2.min(axis=1)
+        for r, i in enumerate(rows):
+            i = int(i)
+            a = assign[r]
+            if a >= 0:
+                pairs.append((i, int(a), float(d2[r, a])))
+                decisions[i] = Decision(i, "matched", int(self._ids[a]), float(d2[r, a]))
+            elif dmin[r] > self._gate2:
+                new.append((i, self._take_id()))
+                decisions[i] = Decision(i, "new", None, float(dmin[r]))
+            else:
+                decisions[i] = Decision(i, "ambiguous", None, float(dmin[r]))
+        return pairs, new
+
+    def _jcbb(self, zz, zp, d2, Hx, Hm):
+        """Joint compatibility over the individually compatible candidates."""
+        cand = np.flatnonzero((d2 < self._gate).any(axis=0))
+        if cand.size == 0:
+            return np.full(zz.shape[0], -1)
+        # joint covariance of the predicted measurements of the candidates: C = H P Hᵀ
+        cols = np.concatenate([[0, 1, 2], (3 + 2 * cand[:, None] + np.arange(2)).ravel()])
+        Psub = self._P[np.ix_(cols, cols)]
+        c = cand.size
+        H = np.zeros((2 * c, 3 + 2 * c))
+        H[:, :3] = Hx[cand].reshape(2 * c, 3)
+        q = np.arange(c)
+        H[2 * q[:, None, None] + np.arange(2)[:, None], 3 + 2 * q[:, None, None]
+          + np.arange(2)] = Hm[cand]
+        C = H @ Psub @ H.T
+        return jcbb(zz, zp[cand], C, self.R, d2[:, cand], self._gate,
+                    self.settings.gate_prob, cand, self.settings.jcbb_max_nodes)
+
+    def _take_id(self) -> int:
+        while self._next_id in self._slot_of:
+            self._next_id += 1
+        lid = self._next_id
+        self._next_id += 1
+        return lid
+
+    def _sensor_params(self):
+        """Sensor world pose and d(sensor xy)/dθ: (sx, sy, sθ, dsx, dsy), shape (5,)."""
+        return _kernels.sensor_params(self._x, self._offset_arr)
+
+    def _predict_obs(self, idx):
+        """Predicted z (m, 2), S (m, 2, 2), H_x (m, 2, 3), H_m (m, 2, 2) of landmarks
+        ``idx`` (None = all), vectorised (see :func:`._kernels.predict_obs_numpy`)."""
+        idx = np.arange(self._n) if idx is None else np.asarray(idx, dtype=np.int64)
+        return _kernels.predict_obs(self._x, self._P, idx, self.R, self._sensor_params())
+
+    def _correct(self, z, pairs):
+        """Fuse the (obs, slot, d²) pairs; returns their individual NIS before fusing."""
+        if self.settings.joseph:
+            groups = [[p] for p in pairs] if self.settings.update == "sequential" else [pairs]
+            d2 = np.concatenate([self._correct_batch(z, g) for g in groups])
+        else:
+            obs = [p[0] for p in pairs]
+            slots = np.fromiter((p[1] for p in pairs), dtype=np.int64, count=len(pairs))
+            zs = np.ascontiguousarray(z[obs])
+            N, x, P, R, off = self.dim, self._x, self._P, self.R, self._offset_arr
+            if self.settings.update == "sequential":
+                # one at a time, relinearised after each
+                d2 = np.concatenate([_kernels.fused_update(x, P, N, slots[q:q + 1],
+                                                           zs[q:q + 1], R, off)
+                                     for q in range(slots.size)])
+            else:
+                d2 = _kernels.fused_update(x, P, N, slots, zs, R, off)
+        self.nis.extend(d2.tolist())
+        self.nis_t.extend([self.t] * len(pairs))
+        return d2
+
+    def _correct_batch(self, z, pairs):
+        """Stacked update step by step (used for the Joseph form); returns the NIS."""
+        N = self.dim
+        P, x = self._P, self._x
+        obs = [p[0] for p in pairs]
+        slots = np.fromiter((p[1] for p in pairs), dtype=np.int64, count=len(pairs))
+        zp, S1, Hx, Hm = self._predict_obs(slots)
+        zs = np.ascontiguousarray(z[obs])
+        d2 = np.diagonal(_kernels.mahal_matrix(zs, zp, S1)).copy()
+        nu = (zs - zp).ravel()
+        nu[1::2] = wrap_angle(nu[1::2])
+        PHt, S = _kernels.correct_prep(P, N, slots, np.ascontiguousarray(Hx),
+                                       np.ascontiguousarray(Hm), self.R)
+        WT, y = _kernels.gain_factor(PHt, S, nu)                   # WT = (P Hᵀ L⁻ᵀ)ᵀ
+        x[:N] += WT.T @ y
+        x[2] = (float(x[2]) + math.pi) % _TWO_PI - math.pi          # wrap_angle, inlined
+        _joseph(P, N, PHt, S)
+        return d2
+
+    # ------------------------------------------------------------------ augment
+    def _grow(self):
+        cap_l = self._ids.size
+        new_l = 2 * cap_l
+        cap = 3 + 2 * new_l
+        N = self.dim
+        P = np.zeros((cap, cap))
+        P[:N, :N] = self._P[:N, :N]
+        x = np.zeros(cap)
+        x[:N] = self._x[:N]
+        self._P, self._x = P, x
+        for name in ("_ids", "_seen", "_born"):
+            a = getattr(self, name)
+            b = np.zeros(new_l, dtype=a.dtype)
+            b[:cap_l] = a
+            setattr(self, name, b)
+
+    def _augment(self, z, lid: int):
+        """Add a landmark from observation ``z`` (§2.4.2), O(N)."""
+        if self._n == self._ids.size:
+            self._grow()
+        self._flush()
+        N = self.dim
+        P, x = self._P, self._x
+        r, b = float(z[0]), float(z[1])
+        c, s = math.cos(x[2]), math.sin(x[2])
+        if self._offset is None:
+            sx, sy, sth, dsx, dsy = x[0], x[1], x[2], 0.0, 0.0
+        else:
+            ox, oy, oth = self._offset
+            sx, sy, sth = x[0] + c * ox - s * oy, x[1] + s * ox + c * oy, x[2] + oth
+            dsx, dsy = -s * ox - c * oy, c * ox - s * oy
+        a = b + sth
+        ca, sa = math.cos(a), math.sin(a)
+        Gx = np.array([[1.0, 0.0, dsx - r * sa], [0.0, 1.0, dsy + r * ca]])
+        Gz = np.array([[ca, -r * sa], [sa, r * ca]])
+        x[N] = sx + r * ca
+        x[N + 1] = sy + r * sa
+        cross = Gx @ P[:3, :N]                                   # (2, N)
+        P[N:N + 2, :N] = cross
+        P[:N, N:N + 2] = cross.T
+        Pll = Gx @ P[:3, :3] @ Gx.T + Gz @ self.R @ Gz.T
+        P[N:N + 2, N:N + 2] = 0.5 * (Pll + Pll.T)
+        slot = self._n
+        self._ids[slot] = lid
+        self._seen[slot] = 1
+        self._born[slot] = self._scan
+        self._slot_of[lid] = slot
+        self._n += 1
+
+    # ------------------------------------------------------------------ management
+    def _manage(self, pairs, t):
+        for _, slot, _ in pairs:
+            self._seen[slot] += 1
+        k = self.settings.confirm_after
+        if k <= 0 or self._n == 0:
+            return
+        n = self._n
+        stale = (self._seen[:n] < k) & (self._scan - self._born[:n] >= self.settings.confirm_window)
+        if stale.any():
+            self.remove_landmarks(self._ids[:n][stale])
+
+    def remove_landmarks(self, ids) -> int:
+        """Delete landmarks by id (rows and columns of the state), O(N²).
+
+        Returns
+        -------
+        int
+            How many were removed.
+        """
+        drop = {int(i) for i in ids} & set(self._slot_of)
+        if not drop:
+            return 0
+        self._flush()
+        n = self._n
+        keep = np.array([int(self._ids[s]) not in drop for s in range(n)])
+        ks = np.flatnonzero(keep)
+        cols = np.concatenate([[0, 1, 2], (3 + 2 * ks[:, None] + np.arange(2)).ravel()]).astype(int)
+        m = cols.size
+        self._P[:m, :m] = self._P[np.ix_(cols, cols)]
+        self._x[:m] = self._x[cols]
+        for name in ("_ids", "_seen", "_born"):
+            a = getattr(self, name)
+            a[:ks.size] = a[ks]
+        self._n = ks.size
+        self._slot_of = {int(self._ids[s]): s for s in range(self._n)}
+        self.counts["removed"] += len(drop)
+        return len(drop)
+
+
+def _joseph(P, N, PHt, S):
+    """Joseph form P ← (I − KH) P (I − KH)ᵀ + K R Kᵀ, in O(N²) (K = P Hᵀ S⁻¹).
+
+    Expanded: P − K (P Hᵀ)ᵀ − (P Hᵀ) Kᵀ + K (H P Hᵀ + R) Kᵀ, with P Hᵀ and S taken
+    before the update; then the block is symmetrised.
+    """
+    K = np.linalg.solve(S, PHt.T).T                               # (N, 2k)
+    B = P[:N, :N]
+    T = K @ PHt.T
+    B -= T
+    B -= T.T
+    B += (K @ S) @ K.T
+    _kernels.symmetrize(P, N)

@@ -1,0 +1,1 @@
+"""Figures (layer 5): the only place, with ``report``, that imports matplotlib."""

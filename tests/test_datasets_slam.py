@@ -1,0 +1,57 @@
+"""EKF-SLAM on real data: error bounds against ground truth, measured and justified."""
+
+import dataclasses
+import os
+from pathlib import Path
+
+import pytest
+
+from slamnav.datasets import load_dataset
+from slamnav.datasets.runner import dataset_settings, run_dataset
+from slamnav.types import Param
+
+DATA = Path(os.environ.get("SLAMNAV_DATA",
+                           Path(__file__).resolve().parents[1].parent / "shared" / "data"))
+
+
+def need(sub):
+    p = DATA / sub
+    if not p.is_dir():
+        pytest.skip(f"dataset folder {p} absent (set SLAMNAV_DATA to the data folder)")
+    return p
+
+
+@pytest.mark.slow
+def test_victoria_park_first_200s_gps_error():
+    """First 200 s, unknown association (nearest neighbour with two gates).
+
+    Measured: RMS 1.58 m, max 3.08 m against GPS, 100 trees; dead reckoning RMS 30 m,
+    max 59 m.
+    GPS itself is only good to a metre or so, so the bound is 3 m RMS (twice the
+    measured value) and at most a fifth of dead reckoning's.
+    """
+    ds = load_dataset("victoria-park", need("victoria_park"))
+    recs = [r for r in ds.records if isinstance(r, Param) or r.t <= ds.start_t + 200.0]
+    part = dataclasses.replace(ds, records=recs)
+    res = run_dataset(part, dataset_settings(part))
+    m = res.metrics
+    assert m["position"]["n"] > 500
+    assert m["position"]["rmse_m"] < 3.0
+    assert m["position"]["rmse_m"] < 0.2 * m["dead_reckoning"]["rmse_m"]
+    # a tree map, not one landmark per detection
+    assert 50 < m["landmarks_mapped"] < 300
+
+
+@pytest.mark.slow
+def test_car_park_beacons_mapped():
+    """Unknown association on beacons extracted from the raw scans.
+
+    Measured: RMS 1.50 m vs GPS (DR 2.13 m, DR final 7.3 m, SLAM final 4.6 m); 13 of
+    15 surveyed beacons matched within 1.5 m. Bounds leave room for tuning changes.
+    """
+    ds = load_dataset("car-park", need("acfr_carpark"))
+    res = run_dataset(ds, dataset_settings(ds))
+    m = res.metrics
+    assert m["position"]["rmse_m"] < m["dead_reckoning"]["rmse_m"]
+    assert m["position"]["final_m"] < m["dead_reckoning"]["final_m"]
+    assert m["map"]["n_matched"] >= 10

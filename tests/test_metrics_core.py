@@ -1,0 +1,86 @@
+"""Metrics: trajectory error, NEES/NIS, χ² bands, landmark matching."""
+
+import math
+
+import numpy as np
+import pytest
+
+from slamnav.metrics import (align_to_start, ate_rmse, chi2_band, chi2_interval,
+                             evaluate_slam, map_nees, map_rmse, match_landmarks, nis,
+                             pose_nees, position_errors)
+
+
+def test_ate_of_a_constant_offset():
+    t = np.linspace(0, 10, 11)
+    ref = np.column_stack([t, np.zeros_like(t), np.zeros_like(t)])
+    est = ref + [0.3, 0.4, 0.0]
+    assert ate_rmse(t, est, t, ref) == pytest.approx(0.5)
+
+
+def test_position_errors_interpolate_the_reference_and_wrap():
+    t_ref = np.array([0.0, 1.0])
+    ref = np.array([[0.0, 0.0, math.pi - 0.1], [2.0, 0.0, -math.pi + 0.1]])
+    t, e = position_errors([0.5, 2.0], [[1.0, 0.1, -math.pi + 0.05], [0, 0, 0]], t_ref, ref)
+    assert t.tolist() == [0.5]                      # 2.0 is outside the reference
+    assert e[0] == pytest.approx([0.0, 0.1, 0.05], abs=1e-12)
+
+
+def test_pose_nees_is_wrapped_and_skips_singular():
+    t = np.array([0.0, 1.0])
+    covs = np.array([np.zeros((3, 3)), np.diag([1.0, 4.0, 0.01])])
+    est = np.array([[0, 0, 0], [1.0, 2.0, math.pi - 0.05]])
+    ref = np.array([[0, 0, 0], [0.0, 0.0, -math.pi + 0.05]])
+    tt, v = pose_nees(t, est, covs, t, ref)
+    assert tt.tolist() == [1.0]
+    assert v[0] == pytest.approx(1.0 + 1.0 + 0.01 / 0.01)
+
+
+def test_nis_and_map_nees():
+    S = np.diag([4.0, 1.0])
+    assert nis(np.array([2.0, 2 * math.pi + 1.0]), S) == pytest.approx(1.0 + 1.0)
+    v = map_nees([[1.0, 0.0], [0.0, 2.0]], np.array([np.eye(2), 4 * np.eye(2)]),
+                 [[0.0, 0.0], [0.0, 0.0]])
+    assert v.tolist() == pytest.approx([1.0, 1.0])
+    joint = map_nees([[1.0, 0.0]], np.eye(2) * 0.5, [[0.0, 0.0]])
+    assert joint == pytest.approx(2.0)
+
+
+def test_chi2_band_against_simulation():
+    from scipy.stats import chi2
+    lo, hi = chi2_band(3, 50, 0.95)
+    assert lo == pytest.approx(chi2.ppf(0.025, 150) / 50)
+    assert hi == pytest.approx(chi2.ppf(0.975, 150) / 50)
+    rng = np.random.default_rng(0)
+    means = rng.chisquare(3, size=(4000, 50)).mean(axis=1)
+    inside = np.mean((means > lo) & (means < hi))
+    assert 0.93 < inside < 0.97
+    assert chi2_interval(2, 0.95)[1] == pytest.approx(chi2.ppf(0.975, 2))
+
+
+def test_match_landmarks_counts_spurious_and_missed():
+    true = np.array([[0.0, 0.0], [5.0, 0.0], [10.0, 0.0]])
+    est = np.array([[0.1, 0.0], [0.3, 0.0], [5.0, 0.2], [20.0, 0.0]])
+    m = match_landmarks(est, true, max_dist_m=1.0)
+    assert m.spurious == 2 and m.missed == 1
+    assert sorted(zip(m.est_index.tolist(), m.true_index.tolist())) == [(0, 0), (2, 1)]
+    assert map_rmse(est, true) == pytest.approx(math.sqrt((0.01 + 0.04) / 2))
+    byid = match_landmarks(est[:2], true, est_ids=[2, 0], true_ids=[0, 1, 2])
+    assert byid.true_index.tolist() == [2, 0] and byid.spurious == 0 and byid.missed == 1
+
+
+def test_align_to_start_and_evaluate():
+    # truth starts at (2, 1, pi/2); the estimate lives in its start frame
+    truth = np.array([[2.0, 1.0, math.pi / 2], [2.0, 2.0, math.pi / 2]])
+    pts = np.array([[3.0, 1.0]])
+    al, ap = align_to_start(truth, truth[0], (0, 0, 0), pts)
+    assert al == pytest.approx(np.array([[0, 0, 0], [1.0, 0, 0]]), abs=1e-12)
+    assert ap == pytest.approx(np.array([[0.0, -1.0]]), abs=1e-12)
+    t = np.array([0.0, 1.0])
+    est = np.array([[0, 0, 0], [1.1, 0.0, 0.0]])
+    covs = np.array([np.eye(3) * 0.01] * 2)
+    m, _ = evaluate_slam(t, est, covs, np.array([0]), np.array([[0.0, -1.2]]), t, truth,
+                         np.array([0]), pts)
+    assert m["final_position_error_m"] == pytest.approx(0.1)
+    assert m["map_rmse_m"] == pytest.approx(0.2)
+    assert m["spurious_landmarks"] == 0
+    assert m["mean_pose_nees"] == pytest.approx((0 + 0.01 / 0.01) / 2)
