@@ -44,9 +44,9 @@ def bench_vp():
     print("\n## Victoria Park, full log, unknown association (nearest neighbour, 2 gates)")
     print("| quantity | slamnav | reference | ratio |")
     print("|---|---|---|---|")
-    print(f"| wall time (load + SLAM), s | {wall:.1f} (load {tl:.1f}, SLAM {ts:.1f}) | "
-          f"real time {ds.duration_s:.0f} | {ds.duration_s / wall:.0f}x real time "
-          f"(target 150x = 10.3 s) |")
+    print(f"| wall time (load + SLAM), s | {wall:.1f} (load {tl:.1f}, SLAM {ts:.1f}; SLAM "
+          f"CPU {m['slam_cpu_s']:.1f}) | real time {ds.duration_s:.0f} | "
+          f"{ds.duration_s / wall:.0f}x real time (target 150x = 10.3 s) |")
     print(f"| position RMS vs GPS, m | {pos['rmse_m']:.2f} | dead reckoning "
           f"{dr['rmse_m']:.1f} | {dr['rmse_m'] / pos['rmse_m']:.0f}x smaller |")
     print(f"| position median vs GPS, m | {pos['median_m']:.2f} | dead reckoning "
@@ -80,7 +80,8 @@ def main(argv=None):
     if not DATA.is_dir():
         print(f"data folder {DATA} absent; set SLAMNAV_DATA", file=sys.stderr)
         return 2
-    print(f"# bench_datasets ({os.cpu_count()} cores)")
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"# bench_datasets ({os.cpu_count()} cores, load average {load:.1f} at start)")
     if a.only in (None, "vp"):
         bench_vp()
     if a.only in (None, "mrclam"):

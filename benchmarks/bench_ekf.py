@@ -205,7 +205,10 @@ def main(argv=None):
             return f"{v * 1e3:.3f}" if v is not None else "-"
 
         def ratio(v):
-            return f"{v / t1:.0f}x" if v is not None else "-"
+            if v is None:
+                return "-"
+            r = v / t1
+            return f"{r:.0f}x" if r >= 10 else f"{r:.2f}x"
         print(f"{n:>5} {ms(t1):>10} {ms(t10):>11} {ms(var['tmp']):>11} "
               f"{ms(var.get('dense')):>9} {ms(rj):>11} {ms(rp):>10} {ratio(var['tmp']):>7} "
               f"{ratio(rj):>9} {ratio(rp):>8}")

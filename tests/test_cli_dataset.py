@@ -88,6 +88,10 @@ def test_convert_mrclam_counts(tmp_path, capsys):
     (["dataset", "freiburg", "FR", "--out", "OUT", "--set", "gate_prb=0.9"], "did you mean"),
     (["convert", "freiburg", "FR", "--strict", "--out", "OUT/x.txt"], "sensor_data.dat:410"),
     (["eval", "OUT/none"], "result directory not found"),
+    (["dataset", "mrclam", "FR", "--out", "OUT"], "not an MRCLAM dataset folder"),
+    (["dataset", "victoria-park", "FR", "--known-ids", "--out", "OUT"], "no landmark ids"),
+    (["convert", "mrclam", "FR", "--loader", "sigma_x=1", "--out", "OUT/x"],
+     "unknown MRCLAM option"),
 ])
 def test_bad_input_exit_2(argv, msg, tmp_path, capsys):
     fr = str(need("freiburg_ekf_slam"))

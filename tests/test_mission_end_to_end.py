@@ -127,3 +127,27 @@ def test_replanning_follows_the_newest_route(scenario):
     assert s["states"][:3] == ["to_goal", "plan", "to_home"]
     assert s["states"].count("plan") == s["replans"] + 1
     assert s["returned_home"] is True
+
+
+def test_the_planner_reads_only_the_estimated_map_and_pose(scenario, monkeypatch):
+    import slamnav.planning as planning
+    calls = []
+    real = planning.plan_route
+
+    def spy(means, covs, start, goal, settings=None, seen=None, **kw):
+        calls.append((np.array(means), np.array(start), np.array(goal), kw))
+        return real(means, covs, start, goal, settings, seen=seen, **kw)
+
+    monkeypatch.setattr(planning, "plan_route", spy)
+    r = run_mission(scenario, seed=0, dead_reckoning=False)
+    d = r.slam
+    # the field's escape may plan too (toward the goal); the route home is the call to home
+    home_calls = [c for c in calls if np.array_equal(c[2], d.home_est)]
+    assert len(home_calls) == 1
+    means, start, goal, kw = home_calls[0]
+    np.testing.assert_array_equal(means, d.goal_map[1])  # the filter's map at the goal
+    np.testing.assert_array_equal(start, d.goal_leg.est_poses[-1, :2])
+    np.testing.assert_array_equal(goal, d.home_est)
+    assert "obstacle_radii" not in kw  # no true radii either
+    # the estimated map is not the true one (it is an estimate)
+    assert not np.array_equal(np.sort(means, axis=0), np.sort(r.world.landmarks, axis=0))

@@ -161,3 +161,21 @@ def test_compiled_and_numpy_kernels_agree():
     ga = _kernels.gain_factor(pa[0], pa[1], nu)
     gb = _kernels.gain_factor_numpy(pb[0], pb[1], nu)
     assert np.allclose(ga[0], gb[0], atol=1e-12) and np.allclose(ga[1], gb[1], atol=1e-12)
+
+
+def test_fused_update_compiled_equals_numpy():
+    rng = np.random.default_rng(8)
+    ekf = EkfSlam(SlamSettings(association="known", initial_pose_std=(0.1, 0.1, 0.05),
+                               sensor_offset=(0.2, -0.1, 0.05)))
+    ekf.update(0.0, np.column_stack([rng.uniform(1, 5, 8), rng.uniform(-2, 2, 8)]),
+               list(range(8)))
+    slots = np.array([0, 3, 7])
+    z = _kernels.predict_obs_numpy(ekf._x, ekf._P, slots, ekf.R, ekf._sensor_params())[0]
+    z = z + rng.normal(0, [0.1, 0.02], z.shape)
+    xa, Pa = ekf._x.copy(), ekf._P.copy()
+    xb, Pb = ekf._x.copy(), ekf._P.copy()
+    da = _kernels.fused_update(xa, Pa, ekf.dim, slots, z, ekf.R, ekf._offset_arr)
+    db = _kernels.fused_update_numpy(xb, Pb, ekf.dim, slots, z, ekf.R, ekf._offset_arr)
+    assert np.allclose(da, db, rtol=1e-10)
+    assert np.allclose(xa, xb, atol=1e-12) and np.allclose(Pa, Pb, atol=1e-12)
+    assert np.array_equal(Pa, Pa.T)

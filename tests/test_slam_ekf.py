@@ -221,3 +221,28 @@ def test_kernel_matches_numpy_and_keeps_exact_symmetry(m):
     assert np.allclose(buf, ref, atol=1e-12)
     assert np.array_equal(buf[:n, :n], buf[:n, :n].T)
     assert not buf[n:].any() and not buf[:, n:].any()
+
+
+@pytest.mark.parametrize("assoc", ["known", "nn", "jcbb"])
+def test_empty_scans_and_empty_map(assoc):
+    ekf = EkfSlam(SlamSettings(association=assoc))
+    ids = [] if assoc == "known" else None
+    assert ekf.update(0.0, np.zeros((0, 2)), ids) == []
+    d = ekf.update(0.1, np.array([[2.0, 0.3], [3.0, -0.5]]), [0, 1] if assoc == "known" else None)
+    assert [x.kind for x in d] == ["new", "new"] and ekf.n_landmarks == 2
+    assert ekf.update(0.2, np.zeros((0, 2)), ids) == []
+    assert ekf.counts["scans"] == 3
+
+
+def test_generic_predict_pose_matches_odometry_predict():
+    a = EkfSlam(SlamSettings(association="known"))
+    a.update(0.0, np.array([[2.0, 0.3], [3.0, -0.5]]), [0, 1])
+    b = EkfSlam(SlamSettings(association="known"))
+    b.update(0.0, np.array([[2.0, 0.3], [3.0, -0.5]]), [0, 1])
+    d = np.array([0.4, 0.1, 0.3])
+    Pd = np.diag([0.01, 0.02, 0.003])
+    a.predict(Odom(1.0, d, Pd))
+    from slamnav.geometry import compose, compose_jac
+    Gx, Gd = compose_jac(b.pose, d)
+    b.predict_pose(compose(b.pose, d), Gx, Gd @ Pd @ Gd.T)
+    assert np.allclose(a.state, b.state) and np.allclose(a.cov, b.cov, atol=1e-15)

@@ -67,22 +67,19 @@ def test_local_cluster_matches_serial_row_for_row(tmp_path, serial_csv, cluster)
 @pytest.mark.slow
 def test_killed_dask_worker_loses_and_duplicates_nothing(tmp_path, monkeypatch, cluster):
     from test_sweep_engine import _plan as toy_plan
-    calls = tmp_path / "calls"
     marker = tmp_path / "killed"
     plan = toy_plan(seeds=range(12), fixed={"kill_seed": 5})
     marker.write_text("not here")  # the serial reference must not kill this process
     sw.run_sweep(plan, tmp_path / "serial", SerialEngine())
     marker.unlink()
-    # the workers read these variables at run time (set in their environment)
-    def setenv(c=str(calls), m=str(marker)):
-        os.environ["TOY_CALLS"] = c
+    # the workers read the marker's name at run time (set in their environment)
+    def setenv(m=str(marker)):
         os.environ["TOY_KILL_MARKER"] = m
     with DaskEngine(cluster.scheduler_address) as eng:
         eng.client.run(setenv)
         rep = sw.run_sweep(plan, tmp_path / "dask", eng)
         eng.client.wait_for_workers(2, timeout=60)  # the nanny restarted the dead one
-        eng.client.run(lambda: [os.environ.pop(k, None) for k in ("TOY_CALLS",
-                                                                  "TOY_KILL_MARKER")])
+        eng.client.run(lambda: os.environ.pop("TOY_KILL_MARKER", None))
     assert marker.exists()  # a worker really died mid-run
     assert (rep.n_done, rep.n_failed) == (12, 0)
     assert ((tmp_path / "dask" / "runs.csv").read_bytes()
@@ -105,7 +102,7 @@ def test_cli_on_dask_scheduler_and_worker_commands(tmp_path, serial_csv):
     if not dask.exists():
         pytest.skip("no dask command")
     sched_file = tmp_path / "scheduler.json"
-    env = {**os.environ, "DASK_DISTRIBUTED__WORKER__DAEMON": "False"}
+    env = dict(os.environ)
     procs = []
     try:
         procs.append(subprocess.Popen(

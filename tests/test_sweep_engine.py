@@ -225,3 +225,15 @@ def test_pool_matches_serial_byte_for_byte_and_survives_a_killed_worker(tmp_path
             == (tmp_path / "serial" / "runs.csv").read_bytes())
     # nothing run twice except what was in flight when the worker died (<= 2 + the killed)
     assert len(_calls(calls)) - n_serial <= 20 + 2
+
+
+def test_runs_made_by_other_code_are_flagged_on_resume(tmp_path):
+    out = tmp_path / "out"
+    plan = _plan(seeds=range(3))
+    sw.run_sweep(plan, out, SerialEngine())
+    k = plan.specs[0].key
+    rec = json.loads((out / "runs" / f"{k}.json").read_text())
+    rec["env"]["code"] = "0000000000000000"  # as if an older slamnav had made it
+    (out / "runs" / f"{k}.json").write_text(json.dumps(rec))
+    rep = sw.run_sweep(plan, out, SerialEngine())
+    assert (rep.n_skipped, rep.n_stale, rep.n_done) == (3, 1, 0)

@@ -94,6 +94,10 @@ def command(scenario, seeds, sets, grid, kind, workers, scheduler, out_dir, save
     eng = f" on {report.engine}" if report.engine else ""
     click.echo(f"done{eng}: {report.n_done} ran, {report.n_skipped} skipped (already "
                f"done), {report.n_failed} failed -> {out / 'runs.csv'}")
+    if report.n_stale:
+        click.echo(f"  warning: {report.n_stale} skipped runs were made by other slamnav "
+                   "code (same settings and seed); use a new --out to redo them",
+                   err=True)
     for spec, err in report.failures[:5]:
         click.echo(f"  failed seed {spec.seed} {dict(spec.params)}: {err}", err=True)
     if report.n_failed:

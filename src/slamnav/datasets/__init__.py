@@ -60,6 +60,9 @@ def load_dataset(name: str, path, *, robot: int | None = None, known_ids: bool =
                         **options)
     if robot is not None:
         raise InputError(f"--robot applies to mrclam only, not {name}", key="robot")
+    if known_ids and name in ("victoria-park", "car-park"):
+        raise InputError(f"{name} has no landmark ids (its association is unknown); "
+                         f"leave out --known-ids", key="known-ids")
     return mod.load(path, known_ids=known_ids, **options)
 
 

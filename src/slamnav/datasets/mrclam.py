@@ -170,6 +170,9 @@ def load(path, *, robot: int = 1, known_ids: bool = False, **options) -> Dataset
             opts[k] = float(v)
     folder = need_folder(path)
     robots = robots_in(folder)
+    if not robots:
+        raise InputError("no RobotN_Odometry.dat here: not an MRCLAM dataset folder",
+                         path=str(folder))
     if robot not in robots:
         raise InputError(f"no robot {robot} here (robots found: "
                          f"{', '.join(map(str, robots)) or 'none'})", path=str(folder),

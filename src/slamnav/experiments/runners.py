@@ -11,6 +11,7 @@ client writes into the sweep directory.
 
 from __future__ import annotations
 
+import functools
 import importlib
 import math
 import os
@@ -159,10 +160,28 @@ def execute_run(spec: RunSpec) -> dict:
     return out
 
 
+@functools.lru_cache(maxsize=1)
+def code_fingerprint() -> str:
+    """Hash of the slamnav source files (16 hex digits): which code made a result."""
+    import hashlib
+    root = Path(__file__).resolve().parents[1]
+    h = hashlib.sha256()
+    for p in sorted(root.rglob("*.py")):
+        h.update(p.relative_to(root).as_posix().encode())
+        h.update(p.read_bytes())
+    return h.hexdigest()[:16]
+
+
 def run_env() -> dict:
     """What could make numbers differ between machines: versions and kernels."""
     import sys
-    env = {"python": sys.version.split()[0], "numpy": np.__version__}
+    from importlib.metadata import PackageNotFoundError, version
+    try:
+        own = version("slamnav")
+    except PackageNotFoundError:  # pragma: no cover - running from a source tree
+        own = None
+    env = {"slamnav": own, "code": code_fingerprint(), "python": sys.version.split()[0],
+           "numpy": np.__version__}
     k = sys.modules.get("slamnav.slam._kernels")
     if k is not None:
         env["slam_kernel"] = getattr(k, "BACKEND", None)
@@ -341,12 +360,41 @@ def run_navigate_kind(scenario, seed: int, out_dir: Path | None) -> RunOutput:
 
 
 def run_mission_kind(scenario, seed: int, out_dir: Path | None) -> RunOutput:
-    """The full mission: goal, plan home, drive home."""
-    try:
-        from ..mission import run_mission
-    except ImportError:
-        raise SlamnavError("kind 'mission' needs slamnav.mission.run_mission, which this "
-                           "version does not have yet") from None
+    """The full mission (``slamnav.mission.run_mission``): goal, plan home, drive home.
+
+    Metrics: the mission summary (``reached_goal``, ``returned_home``, distances to the
+    start, path lengths, durations, replans, collisions, clearance, state), ``success``
+    = reached the goal and returned home, the dead-reckoning comparison's key numbers
+    (``dead_reckoning.*``) and the online filter's SLAM metrics and NEES/NIS series.
+    """
+    from ..metrics import truth_arrays
+    from ..mission import run_mission
     res = run_mission(scenario, seed=seed)
-    m = _flatten_summary(res.summary() if hasattr(res, "summary") else dict(res))
-    return RunOutput(metrics=m)
+    summ = res.summary()
+    drive = res.slam
+    slam_out = None
+    if res.slam_run is not None:
+        ids = [np.asarray(a, int).reshape(-1) for leg in drive.legs
+               for a in getattr(leg, "obs_true_ids", [])]
+        ids.append(np.asarray([o.id for o in drive.first_obs if o.id is not None], int))
+        tt, tp, _, _ = truth_arrays(res.truth_records)
+        slam_out = slam_metrics(res.slam_run, tt, tp, res.world, np.concatenate(ids),
+                                res.slam_settings.association == "known",
+                                collided=bool(drive.collisions))
+    m = {"success": bool(summ.get("reached_goal") and summ.get("returned_home"))}
+    if slam_out is not None:
+        m.update({k: v for k, v in slam_out.metrics.items() if k != "success"})
+    skip = {"scenario", "seed", "start", "goal", "plans", "navigation", "dead_reckoning",
+            "states"}
+    m.update(_flatten_summary({k: v for k, v in summ.items() if k not in skip}))
+    dr = summ.get("dead_reckoning")
+    if isinstance(dr, dict):
+        for k in ("reached_goal", "returned_home", "final_distance_to_start_true_m",
+                  "collisions", "state"):
+            m[f"dead_reckoning.{k}"] = dr.get(k)
+    m.pop("dead_reckoning_final_distance_to_start_true_m", None)
+    m["collided"] = bool(summ.get("collisions"))
+    if out_dir is not None:
+        from ..mission import write_mission_result
+        write_mission_result(out_dir, res)
+    return RunOutput(metrics=m, series={} if slam_out is None else slam_out.series)

@@ -370,6 +370,8 @@ class SweepReport:
     n_skipped: int = 0
     n_done: int = 0
     n_failed: int = 0
+    n_stale: int = 0
+    """Skipped runs that other slamnav code made (same settings and seed)."""
     failures: list = field(default_factory=list)
     engine: str = ""
     rows: list = field(default_factory=list)
@@ -435,6 +437,13 @@ def run_sweep(plan: SweepPlan, out_dir: str | Path, engine: Engine | None = None
     todo = [s for s in plan.specs if not is_done(out_dir, s.key)]
     report = SweepReport(out_dir=out_dir, n_runs=len(plan.specs),
                          n_skipped=len(plan.specs) - len(todo))
+    if report.n_skipped:
+        from .runners import code_fingerprint
+        now = code_fingerprint()
+        pending = {s.key for s in todo}
+        report.n_stale = sum(
+            1 for s in plan.specs if s.key not in pending and
+            ((read_run(out_dir, s.key) or {}).get("env") or {}).get("code") not in (now, None))
     own = engine is None
     if todo:
         if own:

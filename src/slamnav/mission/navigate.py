@@ -190,7 +190,9 @@ class NavResult:
         Final TRUE distance to the goal, m (``reached`` is decided on the estimate,
         the only thing the robot knows; this says how true it was).
     records : list
-        Event-log records of the leg (ODOM, OBS, TRUTH), for log.txt / truth.txt.
+        Event-log records of the leg: a TRUTH at the start, then per step its ODOM, its
+        OBS (with the true id, None for a false alarm) and a TRUTH — split by the
+        caller into log.txt and truth.txt.
     obs_true_ids : list of ndarray
         True ids of each step's observations (-1 = false alarm).
     escape, escapes, virtual_obstacles, stuck_events

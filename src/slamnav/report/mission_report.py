@@ -267,6 +267,8 @@ def write_mission_report(out_dir, run, arrays: dict | None = None,
         for f in files:
             extras.append((f.name, "animation of the mission"))
             written.append(f.name)
+        figures.append(("animation.gif", "Animation: true and estimated robot, the map "
+                                         "growing, the route home"))
         if progress:
             progress("animation written")
     if viewer:

@@ -270,8 +270,9 @@ def _index_md(result, rows, cols, prows, maps, quick, files) -> str:
          "## Figures 5.1–5.30: pose errors with ±2σ", ""]
     for r in rows:
         if r.get("figure_file"):
-            L.append(f"- figs {r['figures']} (table {r['table']}): "
-                     f"[map_building/{r['figure_file']}](map_building/{r['figure_file']})")
+            f = f"map_building/{r['figure_file']}"
+            L += [f"figs {r['figures']} (table {r['table']}, {r['scenario']} seed "
+                  f"{r['seed']}): [{f}]({f})", "", f"![figs {r['figures']}]({f})", ""]
     L += ["", "## Figures 5.31–5.34: potential-field navigation", "",
           f"World: {REPRO_WORLD['n']} trunks (radius {REPRO_WORLD['radius_range_m'][0]}–"
           f"{REPRO_WORLD['radius_range_m'][1]} m, ≥ {REPRO_WORLD['min_separation_m']} m "
@@ -335,7 +336,8 @@ def _index_html(md: str, out: Path, files) -> str:
             txt = re.sub(r"\[([^\]]+)\]\(([^)]+)\)", r'<a href="\2">\1</a>', txt)
             body.append(f"<li>{txt}</li>")
         elif line.strip():
-            body.append(f"<p>{e(line)}</p>")
+            txt = re.sub(r"\[([^\]]+)\]\(([^)]+)\)", r'<a href="\2">\1</a>', e(line))
+            body.append(f"<p>{txt}</p>")
     flush_table()
     return ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
             "<title>Thesis chapter 5, regenerated</title><style>"

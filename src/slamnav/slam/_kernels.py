@@ -194,213 +194,224 @@ def _symmetrize_numpy(P, n):
     B *= 0.5
 
 
-def _make_numba():
+try:  # numba is optional (extra "fast"); without it the numpy versions above are used
+    if os.environ.get("SLAMNAV_NO_NUMBA", "") not in ("", "0"):
+        raise ImportError("SLAMNAV_NO_NUMBA set")
     import numba
+    _jit = numba.njit(cache=True, nogil=True, boundscheck=False)
+    _HAVE_NUMBA = True
+except Exception:  # numba missing or broken: the numpy path is always correct
+    _HAVE_NUMBA = False
 
-    @numba.njit(cache=True, nogil=True, boundscheck=False)
-    def sub_outer_nb(P, n, WT):  # pragma: no cover - compiled
-        m = WT.shape[0]
-        for i in range(n):
-            row = P[i]
-            c = 0
-            # four columns (two observations) per pass over the row: fewer loads/stores
-            while c + 3 < m:
-                a0, a1, a2, a3 = WT[c, i], WT[c + 1, i], WT[c + 2, i], WT[c + 3, i]
-                w0, w1, w2, w3 = WT[c], WT[c + 1], WT[c + 2], WT[c + 3]
-                for j in range(n):
-                    row[j] -= (a0 * w0[j] + a1 * w1[j]) + (a2 * w2[j] + a3 * w3[j])
-                c += 4
-            while c + 1 < m:
-                a0, a1 = WT[c, i], WT[c + 1, i]
-                w0, w1 = WT[c], WT[c + 1]
-                for j in range(n):
-                    row[j] -= a0 * w0[j] + a1 * w1[j]
-                c += 2
-            if c < m:
-                a0 = WT[c, i]
-                w0 = WT[c]
-                for j in range(n):
-                    row[j] -= a0 * w0[j]
+    def _jit(f):
+        return f
 
-    @numba.njit(cache=True, nogil=True, boundscheck=False)
-    def symmetrize_nb(P, n):  # pragma: no cover - compiled
-        for i in range(n):
-            for j in range(i):
-                v = 0.5 * (P[i, j] + P[j, i])
-                P[i, j] = v
-                P[j, i] = v
+# compiled kernels: module-level functions, so numba's on-disk cache can find them
 
-    @numba.njit(cache=True, nogil=True, boundscheck=False)
-    def wrap1(a):  # pragma: no cover - compiled
-        return (a + np.pi) % (2.0 * np.pi) - np.pi
+@_jit
+def sub_outer_nb(P, n, WT):  # pragma: no cover - compiled
+    m = WT.shape[0]
+    for i in range(n):
+        row = P[i]
+        c = 0
+        # four columns (two observations) per pass over the row: fewer loads/stores
+        while c + 3 < m:
+            a0, a1, a2, a3 = WT[c, i], WT[c + 1, i], WT[c + 2, i], WT[c + 3, i]
+            w0, w1, w2, w3 = WT[c], WT[c + 1], WT[c + 2], WT[c + 3]
+            for j in range(n):
+                row[j] -= (a0 * w0[j] + a1 * w1[j]) + (a2 * w2[j] + a3 * w3[j])
+            c += 4
+        while c + 1 < m:
+            a0, a1 = WT[c, i], WT[c + 1, i]
+            w0, w1 = WT[c], WT[c + 1]
+            for j in range(n):
+                row[j] -= a0 * w0[j] + a1 * w1[j]
+            c += 2
+        if c < m:
+            a0 = WT[c, i]
+            w0 = WT[c]
+            for j in range(n):
+                row[j] -= a0 * w0[j]
 
-    @numba.njit(cache=True, nogil=True, boundscheck=False)
-    def predict_obs_nb(x, P, idx, R, sp):  # pragma: no cover - compiled
-        m = idx.size
-        sx, sy, sth, dsx, dsy = sp[0], sp[1], sp[2], sp[3], sp[4]
-        zp = np.empty((m, 2))
-        S = np.empty((m, 2, 2))
-        Hx = np.empty((m, 2, 3))
-        Hm = np.empty((m, 2, 2))
-        p00, p01, p02, p11, p12, ptt = P[0, 0], P[0, 1], P[0, 2], P[1, 1], P[1, 2], P[2, 2]
-        for r in range(m):
-            j = 3 + 2 * idx[r]
-            dx = x[j] - sx
-            dy = x[j + 1] - sy
-            q = dx * dx + dy * dy
-            d = np.sqrt(q)
-            zp[r, 0] = d
-            zp[r, 1] = wrap1(np.arctan2(dy, dx) - sth)
-            a00, a01, a10, a11 = dx / d, dy / d, -dy / q, dx / q
-            e0 = -(dx * dsx + dy * dsy) / d
-            e1 = (dy * dsx - dx * dsy) / q - 1.0
-            Hm[r, 0, 0], Hm[r, 0, 1], Hm[r, 1, 0], Hm[r, 1, 1] = a00, a01, a10, a11
-            Hx[r, 0, 0], Hx[r, 0, 1], Hx[r, 0, 2] = -a00, -a01, e0
-            Hx[r, 1, 0], Hx[r, 1, 1], Hx[r, 1, 2] = -a10, -a11, e1
-            s00 = P[j, j] - 2.0 * P[0, j] + p00
-            s11 = P[j + 1, j + 1] - 2.0 * P[1, j + 1] + p11
-            s01 = P[j, j + 1] - P[0, j + 1] - P[1, j] + p01
-            c0 = P[2, j] - p02
-            c1 = P[2, j + 1] - p12
-            t00 = a00 * s00 + a01 * s01
-            t01 = a00 * s01 + a01 * s11
-            t10 = a10 * s00 + a11 * s01
-            t11 = a10 * s01 + a11 * s11
-            g0 = a00 * c0 + a01 * c1
-            g1 = a10 * c0 + a11 * c1
-            S[r, 0, 0] = t00 * a00 + t01 * a01 + 2.0 * g0 * e0 + e0 * e0 * ptt + R[0, 0]
-            S[r, 1, 1] = t10 * a10 + t11 * a11 + 2.0 * g1 * e1 + e1 * e1 * ptt + R[1, 1]
-            s_01 = t00 * a10 + t01 * a11 + g0 * e1 + e0 * g1 + e0 * e1 * ptt + R[0, 1]
-            S[r, 0, 1] = s_01
-            S[r, 1, 0] = s_01
-        return zp, S, Hx, Hm
+@_jit
+def symmetrize_nb(P, n):  # pragma: no cover - compiled
+    for i in range(n):
+        for j in range(i):
+            v = 0.5 * (P[i, j] + P[j, i])
+            P[i, j] = v
+            P[j, i] = v
 
-    @numba.njit(cache=True, nogil=True, boundscheck=False)
-    def mahal_matrix_nb(z, zp, S):  # pragma: no cover - compiled
-        k, n = z.shape[0], zp.shape[0]
-        out = np.empty((k, n))
-        for j in range(n):
-            s00, s01, s11 = S[j, 0, 0], S[j, 0, 1], S[j, 1, 1]
-            det = s00 * s11 - s01 * S[j, 1, 0]
-            for i in range(k):
-                v0 = z[i, 0] - zp[j, 0]
-                v1 = wrap1(z[i, 1] - zp[j, 1])
-                out[i, j] = (v0 * v0 * s11 - 2.0 * v0 * v1 * s01 + v1 * v1 * s00) / det
-        return out
+@_jit
+def wrap1(a):  # pragma: no cover - compiled
+    return (a + np.pi) % (2.0 * np.pi) - np.pi
 
-    @numba.njit(cache=True, nogil=True, boundscheck=False)
-    def correct_prep_nb(P, N, slots, Hx, Hm, R):  # pragma: no cover - compiled
-        k = slots.size
-        PHt = np.empty((N, 2 * k))
-        for i in range(N):
-            r0, r1, r2 = P[i, 0], P[i, 1], P[i, 2]
-            for q in range(k):
-                j = 3 + 2 * slots[q]
-                m0, m1 = P[i, j], P[i, j + 1]
-                for a in range(2):
-                    PHt[i, 2 * q + a] = (r0 * Hx[q, a, 0] + r1 * Hx[q, a, 1] + r2 * Hx[q, a, 2]
-                                         + m0 * Hm[q, a, 0] + m1 * Hm[q, a, 1])
-        S = np.empty((2 * k, 2 * k))
+@_jit
+def predict_obs_nb(x, P, idx, R, sp):  # pragma: no cover - compiled
+    m = idx.size
+    sx, sy, sth, dsx, dsy = sp[0], sp[1], sp[2], sp[3], sp[4]
+    zp = np.empty((m, 2))
+    S = np.empty((m, 2, 2))
+    Hx = np.empty((m, 2, 3))
+    Hm = np.empty((m, 2, 2))
+    p00, p01, p02, p11, p12, ptt = P[0, 0], P[0, 1], P[0, 2], P[1, 1], P[1, 2], P[2, 2]
+    for r in range(m):
+        j = 3 + 2 * idx[r]
+        dx = x[j] - sx
+        dy = x[j + 1] - sy
+        q = dx * dx + dy * dy
+        d = np.sqrt(q)
+        zp[r, 0] = d
+        zp[r, 1] = wrap1(np.arctan2(dy, dx) - sth)
+        a00, a01, a10, a11 = dx / d, dy / d, -dy / q, dx / q
+        e0 = -(dx * dsx + dy * dsy) / d
+        e1 = (dy * dsx - dx * dsy) / q - 1.0
+        Hm[r, 0, 0], Hm[r, 0, 1], Hm[r, 1, 0], Hm[r, 1, 1] = a00, a01, a10, a11
+        Hx[r, 0, 0], Hx[r, 0, 1], Hx[r, 0, 2] = -a00, -a01, e0
+        Hx[r, 1, 0], Hx[r, 1, 1], Hx[r, 1, 2] = -a10, -a11, e1
+        s00 = P[j, j] - 2.0 * P[0, j] + p00
+        s11 = P[j + 1, j + 1] - 2.0 * P[1, j + 1] + p11
+        s01 = P[j, j + 1] - P[0, j + 1] - P[1, j] + p01
+        c0 = P[2, j] - p02
+        c1 = P[2, j + 1] - p12
+        t00 = a00 * s00 + a01 * s01
+        t01 = a00 * s01 + a01 * s11
+        t10 = a10 * s00 + a11 * s01
+        t11 = a10 * s01 + a11 * s11
+        g0 = a00 * c0 + a01 * c1
+        g1 = a10 * c0 + a11 * c1
+        S[r, 0, 0] = t00 * a00 + t01 * a01 + 2.0 * g0 * e0 + e0 * e0 * ptt + R[0, 0]
+        S[r, 1, 1] = t10 * a10 + t11 * a11 + 2.0 * g1 * e1 + e1 * e1 * ptt + R[1, 1]
+        s_01 = t00 * a10 + t01 * a11 + g0 * e1 + e0 * g1 + e0 * e1 * ptt + R[0, 1]
+        S[r, 0, 1] = s_01
+        S[r, 1, 0] = s_01
+    return zp, S, Hx, Hm
+
+@_jit
+def mahal_matrix_nb(z, zp, S):  # pragma: no cover - compiled
+    k, n = z.shape[0], zp.shape[0]
+    out = np.empty((k, n))
+    for j in range(n):
+        s00, s01, s11 = S[j, 0, 0], S[j, 0, 1], S[j, 1, 1]
+        det = s00 * s11 - s01 * S[j, 1, 0]
+        for i in range(k):
+            v0 = z[i, 0] - zp[j, 0]
+            v1 = wrap1(z[i, 1] - zp[j, 1])
+            out[i, j] = (v0 * v0 * s11 - 2.0 * v0 * v1 * s01 + v1 * v1 * s00) / det
+    return out
+
+@_jit
+def correct_prep_nb(P, N, slots, Hx, Hm, R):  # pragma: no cover - compiled
+    k = slots.size
+    PHt = np.empty((N, 2 * k))
+    for i in range(N):
+        r0, r1, r2 = P[i, 0], P[i, 1], P[i, 2]
         for q in range(k):
             j = 3 + 2 * slots[q]
+            m0, m1 = P[i, j], P[i, j + 1]
             for a in range(2):
-                for c in range(2 * k):
-                    S[2 * q + a, c] = (Hx[q, a, 0] * PHt[0, c] + Hx[q, a, 1] * PHt[1, c]
-                                       + Hx[q, a, 2] * PHt[2, c] + Hm[q, a, 0] * PHt[j, c]
-                                       + Hm[q, a, 1] * PHt[j + 1, c])
-        for a in range(2 * k):
-            for c in range(a):
-                v = 0.5 * (S[a, c] + S[c, a])
-                S[a, c] = v
-                S[c, a] = v
-        for q in range(k):
-            S[2 * q, 2 * q] += R[0, 0]
-            S[2 * q + 1, 2 * q + 1] += R[1, 1]
-            S[2 * q, 2 * q + 1] += R[0, 1]
-            S[2 * q + 1, 2 * q] += R[1, 0]
-        return PHt, S
+                PHt[i, 2 * q + a] = (r0 * Hx[q, a, 0] + r1 * Hx[q, a, 1] + r2 * Hx[q, a, 2]
+                                     + m0 * Hm[q, a, 0] + m1 * Hm[q, a, 1])
+    S = np.empty((2 * k, 2 * k))
+    for q in range(k):
+        j = 3 + 2 * slots[q]
+        for a in range(2):
+            for c in range(2 * k):
+                S[2 * q + a, c] = (Hx[q, a, 0] * PHt[0, c] + Hx[q, a, 1] * PHt[1, c]
+                                   + Hx[q, a, 2] * PHt[2, c] + Hm[q, a, 0] * PHt[j, c]
+                                   + Hm[q, a, 1] * PHt[j + 1, c])
+    for a in range(2 * k):
+        for c in range(a):
+            v = 0.5 * (S[a, c] + S[c, a])
+            S[a, c] = v
+            S[c, a] = v
+    for q in range(k):
+        S[2 * q, 2 * q] += R[0, 0]
+        S[2 * q + 1, 2 * q + 1] += R[1, 1]
+        S[2 * q, 2 * q + 1] += R[0, 1]
+        S[2 * q + 1, 2 * q] += R[1, 0]
+    return PHt, S
 
-    @numba.njit(cache=True, nogil=True, boundscheck=False)
-    def gain_factor_nb(PHt, S, nu):  # pragma: no cover - compiled
-        m = S.shape[0]
-        N = PHt.shape[0]
-        L = np.zeros((m, m))
+@_jit
+def gain_factor_nb(PHt, S, nu):  # pragma: no cover - compiled
+    m = S.shape[0]
+    N = PHt.shape[0]
+    L = np.zeros((m, m))
+    for i in range(m):
+        for j in range(i + 1):
+            acc = S[i, j]
+            for c in range(j):
+                acc -= L[i, c] * L[j, c]
+            if i == j:
+                if acc <= 0.0:
+                    return np.empty((0, N)), np.empty(0), False
+                L[i, i] = np.sqrt(acc)
+            else:
+                L[i, j] = acc / L[j, j]
+    WT = np.empty((m, N))
+    y = np.empty(m)
+    for i in range(m):
+        inv = 1.0 / L[i, i]
+        acc = nu[i]
+        for c in range(i):
+            acc -= L[i, c] * y[c]
+        y[i] = acc * inv
+    for n in range(N):
         for i in range(m):
-            for j in range(i + 1):
-                acc = S[i, j]
-                for c in range(j):
-                    acc -= L[i, c] * L[j, c]
-                if i == j:
-                    if acc <= 0.0:
-                        return np.empty((0, N)), np.empty(0), False
-                    L[i, i] = np.sqrt(acc)
-                else:
-                    L[i, j] = acc / L[j, j]
-        WT = np.empty((m, N))
-        y = np.empty(m)
-        for i in range(m):
-            inv = 1.0 / L[i, i]
-            acc = nu[i]
+            acc = PHt[n, i]
             for c in range(i):
-                acc -= L[i, c] * y[c]
-            y[i] = acc * inv
-        for n in range(N):
-            for i in range(m):
-                acc = PHt[n, i]
-                for c in range(i):
-                    acc -= L[i, c] * WT[c, n]
-                WT[i, n] = acc / L[i, i]
-        return WT, y, True
+                acc -= L[i, c] * WT[c, n]
+            WT[i, n] = acc / L[i, i]
+    return WT, y, True
 
-    def gain_factor_w(PHt, S, nu):
-        WT, y, ok = gain_factor_nb(PHt, S, nu)
-        if not ok:
-            raise np.linalg.LinAlgError("innovation covariance is not positive definite")
-        return WT, y
 
-    @numba.njit(cache=True, nogil=True, boundscheck=False)
-    def fused_update_nb(x, P, N, slots, z, R, off):  # pragma: no cover - compiled
-        c, s = np.cos(x[2]), np.sin(x[2])
-        sp = np.empty(5)
-        sp[0] = x[0] + c * off[0] - s * off[1]
-        sp[1] = x[1] + s * off[0] + c * off[1]
-        sp[2] = x[2] + off[2]
-        sp[3] = -s * off[0] - c * off[1]
-        sp[4] = c * off[0] - s * off[1]
-        zp, S1, Hx, Hm = predict_obs_nb(x, P, slots, R, sp)
-        k = slots.size
-        d2 = np.empty(k)
-        nu = np.empty(2 * k)
-        for q in range(k):
-            v0 = z[q, 0] - zp[q, 0]
-            v1 = wrap1(z[q, 1] - zp[q, 1])
-            nu[2 * q] = v0
-            nu[2 * q + 1] = v1
-            s00, s01, s11 = S1[q, 0, 0], S1[q, 0, 1], S1[q, 1, 1]
-            d2[q] = (v0 * v0 * s11 - 2.0 * v0 * v1 * s01 + v1 * v1 * s00) / (
-                s00 * s11 - s01 * s01)
-        PHt, S = correct_prep_nb(P, N, slots, Hx, Hm, R)
-        WT, y, ok = gain_factor_nb(PHt, S, nu)
-        if not ok:
-            return d2, False
-        m = 2 * k
-        for n in range(N):
-            acc = 0.0
-            for i in range(m):
-                acc += WT[i, n] * y[i]
-            x[n] += acc
-        x[2] = wrap1(x[2])
-        sub_outer_nb(P, N, WT)
-        return d2, True
+@_jit
+def fused_update_nb(x, P, N, slots, z, R, off):  # pragma: no cover - compiled
+    c, s = np.cos(x[2]), np.sin(x[2])
+    sp = np.empty(5)
+    sp[0] = x[0] + c * off[0] - s * off[1]
+    sp[1] = x[1] + s * off[0] + c * off[1]
+    sp[2] = x[2] + off[2]
+    sp[3] = -s * off[0] - c * off[1]
+    sp[4] = c * off[0] - s * off[1]
+    zp, S1, Hx, Hm = predict_obs_nb(x, P, slots, R, sp)
+    k = slots.size
+    d2 = np.empty(k)
+    nu = np.empty(2 * k)
+    for q in range(k):
+        v0 = z[q, 0] - zp[q, 0]
+        v1 = wrap1(z[q, 1] - zp[q, 1])
+        nu[2 * q] = v0
+        nu[2 * q + 1] = v1
+        s00, s01, s11 = S1[q, 0, 0], S1[q, 0, 1], S1[q, 1, 1]
+        d2[q] = (v0 * v0 * s11 - 2.0 * v0 * v1 * s01 + v1 * v1 * s00) / (
+            s00 * s11 - s01 * s01)
+    PHt, S = correct_prep_nb(P, N, slots, Hx, Hm, R)
+    WT, y, ok = gain_factor_nb(PHt, S, nu)
+    if not ok:
+        return d2, False
+    m = 2 * k
+    for n in range(N):
+        acc = 0.0
+        for i in range(m):
+            acc += WT[i, n] * y[i]
+        x[n] += acc
+    x[2] = wrap1(x[2])
+    sub_outer_nb(P, N, WT)
+    return d2, True
 
-    def fused_update_w(x, P, N, slots, z, R, off):
-        d2, ok = fused_update_nb(x, P, N, slots, z, R, off)
-        if not ok:
-            raise np.linalg.LinAlgError("innovation covariance is not positive definite")
-        return d2
 
-    return (sub_outer_nb, symmetrize_nb, predict_obs_nb, mahal_matrix_nb, correct_prep_nb,
-            gain_factor_w, fused_update_w)
+def gain_factor_w(PHt, S, nu):
+    WT, y, ok = gain_factor_nb(PHt, S, nu)
+    if not ok:
+        raise np.linalg.LinAlgError("innovation covariance is not positive definite")
+    return WT, y
+
+
+def fused_update_w(x, P, N, slots, z, R, off):
+    d2, ok = fused_update_nb(x, P, N, slots, z, R, off)
+    if not ok:
+        raise np.linalg.LinAlgError("innovation covariance is not positive definite")
+    return d2
 
 
 BACKEND = "numpy"
@@ -411,10 +422,8 @@ mahal_matrix = mahal_matrix_numpy
 correct_prep = correct_prep_numpy
 gain_factor = gain_factor_numpy
 fused_update = fused_update_numpy
-if os.environ.get("SLAMNAV_NO_NUMBA", "") in ("", "0"):
-    try:
-        (sub_outer, symmetrize, predict_obs, mahal_matrix, correct_prep,
-         gain_factor, fused_update) = _make_numba()
-        BACKEND = "numba"
-    except Exception:  # numba missing or broken: the numpy path is always correct
-        pass
+if _HAVE_NUMBA:
+    sub_outer, symmetrize, predict_obs = sub_outer_nb, symmetrize_nb, predict_obs_nb
+    mahal_matrix, correct_prep = mahal_matrix_nb, correct_prep_nb
+    gain_factor, fused_update = gain_factor_w, fused_update_w
+    BACKEND = "numba"

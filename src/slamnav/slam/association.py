@@ -213,7 +213,12 @@ def _joint_nis(z, zp, C, R, rows, cols) -> float:
     nu = z[rows] - zp[cols]
     nu[:, 1] = wrap_angle(nu[:, 1])
     idx = (2 * cols[:, None] + np.arange(2)).ravel()
-    S = C[np.ix_(idx, idx)] + np.kron(np.eye(rows.size), R)
+    S = C[np.ix_(idx, idx)]
+    r = 2 * np.arange(rows.size)
+    S[r, r] += R[0, 0]
+    S[r + 1, r + 1] += R[1, 1]
+    S[r, r + 1] += R[0, 1]
+    S[r + 1, r] += R[1, 0]
     v = nu.ravel()
     try:
         y = np.linalg.solve(np.linalg.cholesky(S), v)

@@ -5,11 +5,12 @@ kept in buffers with spare capacity that double when full.
 
 * predict (§2.3) touches the robot block only: P_r ← G P_r Gᵀ + G_δ P_δ G_δᵀ at once,
   while P_rm ← G P_rm is deferred — successive predictions only left-multiply P_rm,
-  so their Jacobians are multiplied together (3×3) and applied once, when an update
-  or an augmentation needs the cross block. A prediction costs O(1).
+  and their product keeps the form I + u e₃ᵀ (two running sums), applied once when an
+  update or an augmentation needs the cross block. A prediction costs O(1).
 * update (§2.4.1): H touches five columns per observation; P Hᵀ is gathered from those
   columns, S = H P Hᵀ + R, W = P Hᵀ L⁻ᵀ with S = L Lᵀ, then x += W L⁻¹ν and
-  P -= W Wᵀ in place (one pass; see :mod:`._kernels`), never a dense (I − KH)P.
+  P -= W Wᵀ in place (one pass; see :mod:`._kernels`, one compiled call per scan
+  with numba), never a dense (I − KH)P.
   Joseph form optional. Batch (one stacked update per time step) or sequential.
 * augmentation (§2.4.2): with ∇g_xr and ∇g_z, O(N).
 * association (§2.4.3): χ²(2) gate, Bailey's second gate, NN or JCBB, or known ids.
@@ -34,8 +35,8 @@ from .association import jcbb, nearest_neighbour
 __all__ = ["EkfSlam", "Decision", "DEFAULT_SIGMA_RANGE_M", "DEFAULT_SIGMA_BEARING_RAD"]
 
 DEFAULT_SIGMA_RANGE_M = 0.1
-_TWO_PI = 2.0 * math.pi
 DEFAULT_SIGMA_BEARING_RAD = 0.0175
+_TWO_PI = 2.0 * math.pi
 
 
 @dataclass(frozen=True, slots=True)
@@ -308,8 +309,9 @@ class EkfSlam:
         self.counts["obs"] += k
         decisions: list[Decision | None] = [None] * k
         ok = z[:, 0] >= self.settings.min_range_m
-        for i in np.flatnonzero(~ok):
-            decisions[i] = Decision(int(i), "dropped", None, math.inf)
+        if not ok.all():
+            for i in np.flatnonzero(~ok):
+                decisions[i] = Decision(int(i), "dropped", None, math.inf)
         self._flush()
         known = self.settings.association == "known"
         if known:
