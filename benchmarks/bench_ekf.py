@@ -13,7 +13,11 @@ n = 20 with 10 observations <= 0.2 ms. Measured side by side in one run:
   form (up to n = 1,000: it is O(N³)) and with ``joseph=False``. Its state is injected
   with all n landmarks already mapped.
 
-Times are medians of repeated runs; the ratio column is peer / slamnav.
+Times are medians of repeated runs (``min`` columns: the fastest run, less sensitive to
+other jobs on a shared machine); the ratio column is peer / slamnav. ``np pass`` is one
+plain numpy read-and-write pass over the active P (``np.add(P, 0, out=P)``), measured in
+the same run: the memory-bandwidth yardstick (slamnav's update touches only the upper
+triangle, half of that traffic).
 
     .venv/bin/python benchmarks/bench_ekf.py
     .venv/bin/python benchmarks/bench_ekf.py --sizes 20 80 320 1000 --repeat 5
@@ -23,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import statistics
 import time
 import warnings
@@ -36,14 +41,18 @@ from slamnav.slam import _kernels
 from slamnav.types import Odom
 
 
-def _median_time(fn, repeat, inner=1):
+def _times(fn, repeat, inner=1):
     ts = []
     for _ in range(repeat):
         t0 = time.perf_counter()
         for _ in range(inner):
             fn()
         ts.append((time.perf_counter() - t0) / inner)
-    return statistics.median(ts)
+    return ts
+
+
+def _median_time(fn, repeat, inner=1):
+    return statistics.median(_times(fn, repeat, inner))
 
 
 def landmarks(rng, n):
@@ -86,7 +95,7 @@ def slamnav_per_obs(L, rng, repeat, batch=1):
         for _ in range(inner):
             k += one()
         ts.append((time.perf_counter() - t0) / k)
-    return statistics.median(ts), ekf
+    return statistics.median(ts), min(ts), ekf
 
 
 def numpy_variants(ekf, rng, repeat, dense_max_n):
@@ -108,6 +117,8 @@ def numpy_variants(ekf, rng, repeat, dense_max_n):
         P -= K @ PHt.T
 
     out = {"tmp": _median_time(temporaries, repeat)}
+    B = P0.copy()
+    out["pass"] = _median_time(lambda: np.add(B, 0.0, out=B), max(repeat, 5))
     if ekf.n_landmarks <= dense_max_n:
         P = P0.copy()
 
@@ -160,7 +171,8 @@ def full_step(rng, association, repeat):
         ekf.update(0.3, z, j.tolist() if association == "known" else None)
 
     step()
-    return _median_time(step, repeat, 200)
+    ts = _times(step, max(repeat, 5), 200)
+    return statistics.median(ts), min(ts)
 
 
 def main(argv=None):
@@ -185,14 +197,19 @@ def main(argv=None):
     except Exception:  # noqa: BLE001
         pools = "?"
     print(f"slamnav kernel: {_kernels.BACKEND}; BLAS pools: {pools}")
+    try:
+        print("load average (1, 5, 15 min): %.2f %.2f %.2f" % os.getloadavg())
+    except OSError:  # pragma: no cover - not on every platform
+        pass
     print("ms per observation update (median); ratio = peer / slamnav (1 obs)")
-    hdr = (f"{'n':>5} {'slamnav 1':>10} {'slamnav 10':>11} {'np P-=KPHt':>11} {'dense':>9} "
+    hdr = (f"{'n':>5} {'slamnav 1':>10} {'1 min':>7} {'slamnav 10':>11} {'np pass':>8} "
+           f"{'np P-=KPHt':>11} {'dense':>9} "
            f"{'RTB Joseph':>11} {'RTB plain':>10} {'x tmp':>7} {'x Joseph':>9} {'x plain':>8}")
     print(hdr)
     for n in a.sizes:
         L = landmarks(rng, n)
-        t1, ekf = slamnav_per_obs(L, rng, a.repeat)
-        t10, _ = slamnav_per_obs(L, rng, a.repeat, batch=10)
+        t1, t1min, ekf = slamnav_per_obs(L, rng, a.repeat)
+        t10, _, _ = slamnav_per_obs(L, rng, a.repeat, batch=10)
         var = numpy_variants(ekf, rng, a.repeat, dense_max_n=1000)
         rj = rp = None
         if have_rtb:
@@ -209,13 +226,16 @@ def main(argv=None):
                 return "-"
             r = v / t1
             return f"{r:.0f}x" if r >= 10 else f"{r:.2f}x"
-        print(f"{n:>5} {ms(t1):>10} {ms(t10):>11} {ms(var['tmp']):>11} "
+        print(f"{n:>5} {ms(t1):>10} {ms(t1min):>7} {ms(t10):>11} {ms(var['pass']):>8} "
+              f"{ms(var['tmp']):>11} "
               f"{ms(var.get('dense')):>9} {ms(rj):>11} {ms(rp):>10} {ratio(var['tmp']):>7} "
               f"{ratio(rj):>9} {ratio(rp):>8}")
     print()
-    print("full step at n = 20 (predict + update with 10 observations), ms per step:")
+    print("full step at n = 20 (predict + update with 10 observations), ms per step "
+          "(median, min):")
     for assoc in ("known", "nn", "jcbb"):
-        print(f"  {assoc:>5}: {full_step(rng, assoc, a.repeat) * 1e3:.3f}")
+        med, lo = full_step(rng, assoc, a.repeat)
+        print(f"  {assoc:>5}: {med * 1e3:.3f}  {lo * 1e3:.3f}")
     if have_rtb:
         L = landmarks(rng, 20)
         print(f"  RTB step at n = 20 (one observation): {rtb_step(L, a.repeat, True) * 1e3:.3f}"

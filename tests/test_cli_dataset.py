@@ -1,23 +1,13 @@
 """The `dataset`, `convert` and `eval` commands end to end, and their bad-input exits."""
 
 import json
-import os
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from slamnav.cli.main import main
 
-DATA = Path(os.environ.get("SLAMNAV_DATA",
-                           Path(__file__).resolve().parents[1].parent / "shared" / "data"))
-
-
-def need(sub):
-    p = DATA / sub
-    if not p.is_dir():
-        pytest.skip(f"dataset folder {p} absent (set SLAMNAV_DATA to the data folder)")
-    return p
+from conftest import need  # the shared data-dir helper
 
 
 def _one_error_line(capsys):

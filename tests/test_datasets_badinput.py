@@ -2,7 +2,6 @@
 
 import os
 import shutil
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,15 +11,7 @@ from slamnav.datasets import load_dataset
 from slamnav.errors import InputError, LogFormatError
 from slamnav.types import Obs, Odom
 
-DATA = Path(os.environ.get("SLAMNAV_DATA",
-                           Path(__file__).resolve().parents[1].parent / "shared" / "data"))
-
-
-def need(sub):
-    p = DATA / sub
-    if not p.is_dir():
-        pytest.skip(f"dataset folder {p} absent (set SLAMNAV_DATA to the data folder)")
-    return p
+from conftest import DATA, need  # the shared data-dir helper
 
 
 # ---------------------------------------------------------------- synthetic Victoria Park

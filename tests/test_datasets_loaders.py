@@ -1,8 +1,5 @@
 """Real-dataset loaders on the shipped data (skipped, with the reason, where absent)."""
 
-import os
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -13,15 +10,7 @@ from slamnav.datasets.scoring import trajectory_errors
 from slamnav.io.eventlog import read_log
 from slamnav.types import Landmark, Obs, Odom, Param, Truth
 
-DATA = Path(os.environ.get("SLAMNAV_DATA",
-                           Path(__file__).resolve().parents[1].parent / "shared" / "data"))
-
-
-def need(sub):
-    p = DATA / sub
-    if not p.is_dir():
-        pytest.skip(f"dataset folder {p} absent (set SLAMNAV_DATA to the data folder)")
-    return p
+from conftest import need  # the shared data-dir helper
 
 
 _CACHE = {}

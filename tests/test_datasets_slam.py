@@ -1,8 +1,6 @@
 """EKF-SLAM on real data: error bounds against ground truth, measured and justified."""
 
 import dataclasses
-import os
-from pathlib import Path
 
 import pytest
 
@@ -10,15 +8,7 @@ from slamnav.datasets import load_dataset
 from slamnav.datasets.runner import dataset_settings, run_dataset
 from slamnav.types import Param
 
-DATA = Path(os.environ.get("SLAMNAV_DATA",
-                           Path(__file__).resolve().parents[1].parent / "shared" / "data"))
-
-
-def need(sub):
-    p = DATA / sub
-    if not p.is_dir():
-        pytest.skip(f"dataset folder {p} absent (set SLAMNAV_DATA to the data folder)")
-    return p
+from conftest import need  # the shared data-dir helper
 
 
 @pytest.mark.slow

@@ -52,3 +52,20 @@ def test_escape_comparison_ranks_the_classical_field_last():
     assert rows["virtual_obstacle"]["success_rate"] == 1.0
     assert rows["virtual_obstacle"]["collision_rate"] == 0.0
     assert np.isfinite(rows["virtual_obstacle"]["mean_path_length_m"])
+
+
+def test_closed_loop_pairs_use_the_classical_field_and_report_truthfully(tmp_path):
+    res = reproduce_field(tmp_path, n_maps=1, sweep=False, escapes=False, figures=False,
+                          closed_loop=True)
+    rows = res["closed_loop"]
+    assert [(r["eta"], r["xi"]) for r in rows] == list(THESIS_PAIRS)
+    for r in rows:
+        assert r["escape"] == "none"  # default-mission's "auto" must not leak in
+        assert r["status"] in ("reached", "reached_estimate_only", "local_minimum",
+                               "collision", "timeout")
+        if r["status"] in ("reached", "reached_estimate_only"):
+            assert r["est_goal_error_m"] <= 0.2
+            assert (r["status"] == "reached") == (r["true_goal_error_m"] <= 0.2)
+    j = json.loads((tmp_path / "field_repro.json").read_text())
+    assert j["closed_loop"] == rows
+    assert (tmp_path / "field_closed_loop.csv").read_text().startswith("figure,eta,xi")

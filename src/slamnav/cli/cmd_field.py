@@ -5,52 +5,14 @@ from __future__ import annotations
 import click
 
 from ..config.field import ESCAPES
-
-
-def parse_point(text: str, key: str, allow_heading: bool = False):
-    """``"X,Y"`` (or ``"X,Y,TH"``) as floats; InputError naming ``key`` otherwise."""
-    import math
-
-    from ..errors import InputError
-    parts = [p.strip() for p in str(text).split(",")]
-    n_ok = (2, 3) if allow_heading else (2,)
-    want = "X,Y[,TH]" if allow_heading else "X,Y"
-    if len(parts) not in n_ok:
-        raise InputError(f"expected {want}, got {text!r}", key=key)
-    try:
-        vals = [float(p) for p in parts]
-    except ValueError:
-        raise InputError(f"expected {want} numbers, got {text!r}", key=key) from None
-    if not all(math.isfinite(v) for v in vals):
-        raise InputError(f"non-finite value in {text!r}", key=key)
-    return vals
+from ._options import parse_point, settings_from_toml
 
 
 def field_settings_from(config, options: dict):
     """FieldSettings from an optional TOML (its ``[field]`` section, or the top level)
     with the command-line options on top."""
-    import tomllib
-    from pathlib import Path
-
-    from ..config import load_settings
     from ..config.field import FieldSettings
-    from ..errors import ConfigError
-    data: dict = {}
-    source = None
-    if config is not None:
-        source = str(config)
-        try:
-            raw = tomllib.loads(Path(config).read_text(encoding="utf-8"))
-        except FileNotFoundError:
-            raise ConfigError("file not found", path=source) from None
-        except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-            raise ConfigError(f"cannot read: {exc}", path=source) from None
-        data = dict(raw.get("field", raw))
-    for k, v in options.items():
-        if v is not None:
-            data[k] = v
-            source = source or "command line"
-    return load_settings(FieldSettings, data, source=source)
+    return settings_from_toml(FieldSettings, "field", config, options)
 
 
 @click.command("field")

@@ -35,7 +35,9 @@ def command(scenario, out_dir, seed, escape, eta, xi, rho0, max_time_s, override
     The simulator moves the true robot, EKF-SLAM estimates pose and map, the potential
     field acts on the estimate; collisions are checked against the true world. Writes
     log.txt, truth.txt, poses.csv, map.csv, trajectory.tum, map_history.npz,
-    path_to_goal.csv (true path, x,y), field.npz, summary.json (status: reached,
+    path_to_goal.csv (true path, x,y), field.npz, summary.json (status: reached =
+    stopped on the estimate AND the true robot within the tolerance,
+    reached_estimate_only = stopped on the estimate but the true robot farther,
     local_minimum, collision or timeout) and navigate.png. Exit code 0 whenever the
     run completes (read the status).
 

@@ -4,54 +4,20 @@ from __future__ import annotations
 
 import click
 
+from ._options import parse_point, settings_from_toml
+
 # option name -> PlannerSettings key (None values are left to the config/defaults)
 _KEYS = ("resolution_m", "robot_radius_m", "margin_m", "sigma_k", "obstacle_radius_m",
          "method", "connectivity", "stage_fan", "unknown_space", "link_distance_m",
          "endpoint_escape_m", "padding_m", "smoothing", "seen_radius_m")
 
 
-def _point(text: str, key: str):
-    import math
-
-    from ..errors import InputError
-    parts = [p.strip() for p in str(text).split(",")]
-    try:
-        vals = [float(p) for p in parts]
-    except ValueError:
-        raise InputError(f"expected X,Y numbers, got {text!r}", key=key) from None
-    if len(vals) != 2:
-        raise InputError(f"expected X,Y, got {text!r}", key=key)
-    if not all(math.isfinite(v) for v in vals):
-        raise InputError(f"non-finite value in {text!r}", key=key)
-    return vals
-
-
 def planner_settings_from(config, options: dict):
     """PlannerSettings from an optional TOML (its ``[planner]`` section, or the top
     level) with the command-line options on top."""
-    import tomllib
-    from pathlib import Path
-
-    from ..config import load_settings
     from ..config.planner import PlannerSettings
-    from ..errors import ConfigError
-    data: dict = {}
-    source = None
-    if config is not None:
-        source = str(config)
-        try:
-            raw = tomllib.loads(Path(config).read_text(encoding="utf-8"))
-        except FileNotFoundError:
-            raise ConfigError("file not found", path=source) from None
-        except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-            raise ConfigError(f"cannot read: {exc}", path=source) from None
-        data = dict(raw["planner"]) if isinstance(raw.get("planner"), dict) else dict(raw)
-    for k in _KEYS:
-        v = options.get(k)
-        if v is not None:
-            data[k] = v
-            source = source or "command line"
-    return load_settings(PlannerSettings, data, source=source)
+    return settings_from_toml(PlannerSettings, "planner", config,
+                              {k: options.get(k) for k in _KEYS})
 
 
 @click.command("plan")
@@ -118,8 +84,8 @@ def command(map_csv, start, goal, config, no_figure, no_smoothing, out, connecti
     if no_smoothing:
         opts["smoothing"] = False
     s = planner_settings_from(config, opts)
-    st = np.asarray(_point(start, "--start"))
-    gl = np.asarray(_point(goal, "--goal"))
+    st = np.asarray(parse_point(start, "--start"))
+    gl = np.asarray(parse_point(goal, "--goal"))
     ids, means, covs = read_map_csv(map_csv)
     seen = None
     extra = {"map": str(map_csv), "n_landmarks": int(len(ids))}

@@ -54,8 +54,8 @@ def command(scenario, seeds, sets, grid, kind, workers, scheduler, out_dir, save
     \b
     Examples:
       slamnav sweep small-loop --seeds 0:50 --out results/sweep
-      slamnav sweep small-loop --seeds 0:20 --set slam.association=[nn,jcbb] \\
-          --set slam.gate_prob=[0.95,0.99] --out results/assoc
+      slamnav sweep small-loop --seeds 0:20 --set "slam.association=[nn,jcbb]" \\
+          --set "slam.gate_prob=[0.95,0.99]" --out results/assoc
       slamnav sweep --seeds 0:100 --scheduler tcp://10.0.0.5:8786 --out results/big
     """
     import sys

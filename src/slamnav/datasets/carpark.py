@@ -36,8 +36,15 @@ DEFAULTS = {
     "max_odom_interval_s": 1.0,
     "no_return_m": 80.0,           # ranges at or above this are "no return"
     "reflector_radius_m": 0.0,     # 0 = centroid of the reflective run
+    # one reflector often comes out as two runs (a beam drops out in the middle): 72
+    # such detections on the shipped log, each starting a duplicate landmark.
+    # Detections of one scan closer than this are merged (surveyed beacons are ≥ 2 m
+    # apart); 0 = off
+    "merge_within_m": 1.0,
 }
-SLAM_DEFAULTS = {"sigma_range_m": 0.2, "sigma_bearing_rad": 0.02}
+#: Filter defaults. Provisional landmarks (confirmed after 3 sightings within 10 scans)
+#: drop one-off reflections; measured: 37 -> 29 landmarks mapped, 13 of 15 matched.
+SLAM_DEFAULTS = {"sigma_range_m": 0.2, "sigma_bearing_rad": 0.02, "confirm_after": 3}
 
 
 def reflector_laser(max_range_m: float = 30.0, no_return_m: float = 80.0,
@@ -52,6 +59,47 @@ def reflector_laser(max_range_m: float = 30.0, no_return_m: float = 80.0,
                          feature_kind="reflectors", intensity_threshold=0.0,
                          reflector_max_range_m=max_range_m,
                          reflector_radius_m=reflector_radius_m)
+
+
+def merge_close(z, within_m: float):
+    """Merge the detections of one scan that lie closer than ``within_m`` to each other.
+
+    Parameters
+    ----------
+    z : ndarray, shape (k, 2)
+        (range m, bearing rad) in the sensor frame.
+    within_m : float
+        Merge distance, m (single linkage: chains of close detections become one).
+
+    Returns
+    -------
+    ndarray, shape (k', 2)
+        One (range, bearing) per group, at the group's Cartesian mean, in first-beam
+        order.
+
+    Examples
+    --------
+    >>> merge_close(np.array([[10.0, 0.0], [10.0, 0.02], [5.0, 1.0]]), 1.0).round(3)
+    array([[ 9.999,  0.01 ],
+           [ 5.   ,  1.   ]])
+    """
+    z = np.asarray(z, float).reshape(-1, 2)
+    k = len(z)
+    if k < 2:
+        return z.copy()
+    p = np.column_stack([z[:, 0] * np.cos(z[:, 1]), z[:, 0] * np.sin(z[:, 1])])
+    lab = np.arange(k)
+    d = np.hypot(*(p[:, None, :] - p[None, :, :]).transpose(2, 0, 1))
+    for i in range(k):                       # k is a handful: plain union-find
+        for j in range(i + 1, k):
+            if d[i, j] < within_m:
+                a, b = lab[i], lab[j]
+                lab[lab == max(a, b)] = min(a, b)
+    out = []
+    for g in np.unique(lab):
+        m = p[lab == g].mean(axis=0)
+        out.append((float(np.hypot(m[0], m[1])), float(np.arctan2(m[1], m[0]))))
+    return np.asarray(out, float)
 
 
 def load(path, *, known_ids: bool = False, **options) -> Dataset:
@@ -110,6 +158,7 @@ def load(path, *, known_ids: bool = False, **options) -> Dataset:
                             opts["reflector_radius_m"])
     obs_t, obs_z = [], []
     n_scan_out = 0
+    n_merged = 0
     bad_ranges = int(np.sum(~np.isfinite(las)))
     for k in range(len(t_las)):
         if not t_start <= t_las[k] <= t_end:
@@ -117,12 +166,17 @@ def load(path, *, known_ids: bool = False, **options) -> Dataset:
             continue
         r = np.where(np.isfinite(las[k]) & (las[k] < opts["no_return_m"]), las[k], np.inf)
         z = extract_point_features(angles, r, laser, intensity=np.nan_to_num(inten[k]))
+        if len(z) > 1 and opts["merge_within_m"] > 0:
+            n0 = len(z)
+            z = merge_close(z, opts["merge_within_m"])
+            n_merged += n0 - len(z)
         obs_t += [t_las[k]] * len(z)
         obs_z.append(z)
     z = np.concatenate(obs_z) if obs_z else np.zeros((0, 2))
     counts = {"odometry_samples": int(len(t_odo)), "scans": int(len(t_las)),
               "scans_outside_odometry": n_scan_out, "non_finite_ranges": bad_ranges,
-              "beacon_detections": int(len(z)), "gps_fixes": int(len(t_gps)),
+              "beacon_detections": int(len(z)), "merged_split_detections": n_merged,
+              "gps_fixes": int(len(t_gps)),
               "reversing_samples": int(np.sum(speed < 0))}
     odoms, fine_t, fine_dist = car_odometry(t_odo, speed, steer, np.unique(obs_t), t_start,
                                             t_end, CAR, opts)

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError, LogFormatError
+from ..io.files import read_text_file
 from ..types import Obs, Odom
 from .base import Dataset, GroundTruth, params_from, read_table
 
@@ -47,12 +48,7 @@ def parse_sensor_data(path, *, known_ids: bool = True, strict: bool = False):
         (line number, reason) of every dropped SENSOR line.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError("file not found", path=str(path)) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read: {exc}", path=str(path)) from None
+    text = read_text_file(path)
     p = str(path)
     records: list = []
     dropped: list = []

@@ -30,16 +30,26 @@ from .base import (Dataset, GroundTruth, check_increasing, merge_by_time, need_f
                    need_folder, params_from, read_table)
 from .odometry import arc_increment, arc_increment_jac, fill_cuts, hold_grid, merge_steps
 
-#: Odometry noise per 0.02 s command sample: std = floor + frac·|command|. Fitted to
-#: Dataset 1 against Vicon (robust spread of 1 s and 10 s increments, all robots): the
-#: heading error while turning is ~40 % of the angle turned over 1 s and 0.008 rad/s
-#: standing still; the distance error ~0.011 m per second of driving at ~0.05 m/s.
+#: Odometry from the velocity COMMANDS (they are not measured). Fitted to Dataset 1
+#: against Vicon, all five robots:
+#: * ``omega_scale``: the robots turn less than commanded — the median ratio of the
+#:   Vicon heading change to the commanded one over 3 s windows with > 0.15 rad
+#:   commanded is 0.87–0.90 per robot (0.87–0.97 over 1 s), so 0.9. It makes dead
+#:   reckoning itself better (RMS of robots 2 and 5: 4.68 → 2.70 m, 5.91 → 3.18 m).
+#: * noise per 0.02 s sample, std = floor + frac·|command|: with the scale applied,
+#:   ``sigma_omega_frac`` = 1.5 makes the heading NEES of 1/5/20 s increments median
+#:   ≈ 0.45 (consistent, χ²(1)); 2.0 (≈ 1.2× that std) is kept as a margin for the
+#:   unmodelled time correlation of the command error and the EKF's linearisation.
+#: * speed: ~0.011 m per second of driving at ~0.05 m/s; Vicon/commanded distance on
+#:   straight stretches is 1.02–1.06, left at 1 (``v_scale``).
 DEFAULTS = {
     "sigma_v_mps": 0.05,
     "sigma_v_frac": 0.5,
     "sigma_omega_radps": 0.05,
-    "sigma_omega_frac": 3.0,
+    "sigma_omega_frac": 2.0,
     "max_odom_interval_s": 0.5,
+    "v_scale": 1.0,               # actual/commanded speed (the commands are not measured)
+    "omega_scale": 0.9,           # actual/commanded turn rate
     "erratum_tol_m": 0.5,         # sightings this close (median) count as "on" a landmark
     "fix_erratum": 1.0,           # 0 = report only
 }
@@ -235,7 +245,7 @@ def load(path, *, robot: int = 1, known_ids: bool = False, **options) -> Dataset
     cuts = fill_cuts(np.unique(m[:, 0]), t_start, t_end, opts["max_odom_interval_s"])
     grid, idx = hold_grid(odo[:, 0], cuts, t_start, t_end)
     dt = np.diff(grid)
-    v, w = odo[idx, 1], odo[idx, 2]
+    v, w = odo[idx, 1] * opts["v_scale"], odo[idx, 2] * opts["omega_scale"]
     s, dth = v * dt, w * dt
     deltas = arc_increment(s, dth)
     period = float(np.median(np.diff(odo[:, 0])))

@@ -210,6 +210,8 @@ def _closed_loop_pair(eta, xi, seed):
     from ..mission.navigate import navigate_scenario
     ov = {"world": dict(REPRO_WORLD), "start_pose": [START[0], START[1], 0.0], "goal": list(GOAL),
           "duration_s": 400.0, "seed": int(seed),
+          # the thesis' classical field: default-mission escapes ("auto"), this must not
+          "field.escape": "none",
           "field.eta": eta, "field.xi": xi, "field.rho0_m": REPRO_FIELD.rho0_m,
           "field.robot_radius_m": REPRO_FIELD.robot_radius_m,
           "field.obstacle_radius_m": REPRO_FIELD.obstacle_radius_m}
@@ -275,6 +277,8 @@ def reproduce_field(out_dir=None, *, seed: int = 0, n_maps: int = 10, sweep: boo
                            "status": n.status, "path_length_m": round(n.length_m, 4),
                            "min_clearance_m": round(float(n.min_clearance_m), 4),
                            "true_goal_error_m": round(n.true_goal_error_m, 4),
+                           "est_goal_error_m": round(n.est_goal_error_m, 4),
+                           "escape": n.escape,
                            "collisions": n.collisions, "steps": n.steps})
         if progress:
             progress("closed loop done")

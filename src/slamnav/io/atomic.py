@@ -7,9 +7,11 @@ replaced once its successor is complete.
 from __future__ import annotations
 
 import contextlib
+import io
 import json
 import os
 import tempfile
+import zipfile
 from pathlib import Path
 from typing import Iterator
 
@@ -54,6 +56,42 @@ def write_bytes(path: str | Path, data: bytes) -> None:
     """Write ``data`` to ``path`` atomically."""
     with atomic_open(path, "wb") as fh:
         fh.write(data)
+
+
+def npz_bytes(arrays: dict, compress: bool = True) -> bytes:
+    """An ``.npz`` archive with fixed timestamps (``np.savez`` stamps the clock time),
+    members in sorted order: the same arrays give the same bytes.
+
+    Parameters
+    ----------
+    arrays : dict of str to array_like
+        Member name (without ``.npy``) → array; no pickled objects.
+    compress : bool
+        Deflate the members (``np.savez_compressed``) or store them (``np.savez``).
+
+    Returns
+    -------
+    bytes
+        ``numpy.load`` reads them back.
+    """
+    import numpy as np
+
+    method = zipfile.ZIP_DEFLATED if compress else zipfile.ZIP_STORED
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", compression=method) as zf:
+        for name in sorted(arrays):
+            info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+            info.compress_type = method
+            arr = io.BytesIO()
+            np.lib.format.write_array(arr, np.ascontiguousarray(arrays[name]),
+                                      allow_pickle=False)
+            zf.writestr(info, arr.getvalue())
+    return buf.getvalue()
+
+
+def write_npz(path: str | Path, arrays: dict, compress: bool = True) -> None:
+    """Write :func:`npz_bytes` of ``arrays`` to ``path`` atomically."""
+    write_bytes(path, npz_bytes(arrays, compress))
 
 
 def write_json(path: str | Path, obj, indent: int = 2) -> None:

@@ -11,6 +11,7 @@ import numpy as np
 
 from ..errors import InputError
 from .atomic import write_text
+from .files import read_text_file
 
 MAP_HEADER = ["id", "x", "y", "var_x", "cov_xy", "var_y"]
 
@@ -52,12 +53,7 @@ def read_map_csv(path: str | Path):
         variance, a duplicate id — with the file and line.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError("file not found", path=str(path)) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read: {exc}", path=str(path)) from None
+    text = read_text_file(path)
     rows = list(csv.reader(_io.StringIO(text)))
     if not rows or [h.strip() for h in rows[0]] != MAP_HEADER:
         raise InputError(f"header must be '{','.join(MAP_HEADER)}'", path=str(path), line=1)

@@ -23,7 +23,9 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from .atomic import atomic_open, write_json, write_text
+from .atomic import write_json, write_text
+from .atomic import write_npz as _write_npz
+from .files import read_text_file
 from .mapfile import write_map_csv
 
 __all__ = ["POSES_HEADER", "write_slam_result", "write_poses_csv", "read_poses_csv",
@@ -69,14 +71,9 @@ def write_tum(path, t, poses) -> None:
 
 
 def write_npz(path, **arrays) -> None:
-    """``numpy.savez`` atomically with fixed zip timestamps (same arrays, same bytes)."""
-    with atomic_open(path, "wb") as fh:
-        with zipfile.ZipFile(fh, "w", compression=zipfile.ZIP_STORED) as zf:
-            for name in sorted(arrays):
-                info = zipfile.ZipInfo(name + ".npy", date_time=(1980, 1, 1, 0, 0, 0))
-                b = _io.BytesIO()
-                np.lib.format.write_array(b, np.asarray(arrays[name]), allow_pickle=False)
-                zf.writestr(info, b.getvalue())
+    """``numpy.savez`` atomically with fixed zip timestamps (same arrays, same bytes);
+    :func:`slamnav.io.atomic.write_npz` uncompressed."""
+    _write_npz(path, arrays, compress=False)
 
 
 def read_map_history(path):
@@ -167,12 +164,7 @@ def read_poses_csv(path):
         value — with file and line.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError("file not found", path=str(path)) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read: {exc}", path=str(path)) from None
+    text = read_text_file(path)
     rows = list(csv.reader(_io.StringIO(text)))
     if not rows or [h.strip() for h in rows[0]] != POSES_HEADER:
         raise InputError(f"header must be '{','.join(POSES_HEADER)}'", path=str(path), line=1)

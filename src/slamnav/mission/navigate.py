@@ -21,28 +21,16 @@ import numpy as np
 
 from ..config.field import FieldSettings
 from ..errors import InputError
-from ..io.atomic import write_bytes, write_json, write_text
+from ..io.atomic import write_json, write_npz, write_text
 from ..planning.potential_field import (FieldRun, effective_radii, field_grid,
                                         path_length, run_field)
 
-__all__ = ["grid_axes", "field_arrays", "write_path_csv", "write_field_npz",
-           "field_on_map", "write_field_result", "NavResult", "navigate_closed_loop",
-           "NavigationRun", "navigate_scenario", "write_navigation_result"]
-
-
-def _npz_bytes(arrays: dict) -> bytes:
-    """An .npz with fixed timestamps, so reruns are byte-identical."""
-    import zipfile
-    buf = _io.BytesIO()
-    with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_DEFLATED) as zf:
-        for name in sorted(arrays):
-            info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
-            info.compress_type = zipfile.ZIP_DEFLATED
-            arr = _io.BytesIO()
-            np.lib.format.write_array(arr, np.ascontiguousarray(arrays[name]),
-                                      allow_pickle=False)
-            zf.writestr(info, arr.getvalue())
-    return buf.getvalue()
+__all__ = ["CLOSED_LOOP_STATUSES", "REACHED_STATUSES", "truthful_status", "grid_axes",
+           "field_arrays", "write_path_csv", "write_field_npz", "field_on_map",
+           "write_field_result", "NavResult", "ClosedLoopLeg", "navigate_closed_loop",
+           "NavigationRun", "navigate_scenario", "write_navigation_result",
+           "scenario_slam_settings", "scenario_simulator", "goal_in_filter_frame",
+           "first_scan", "escape_rng", "write_run_logs", "add_summary_files"]
 
 
 def grid_axes(extent, max_cells: int = 400):
@@ -94,7 +82,7 @@ def write_path_csv(path, xy) -> None:
 
 def write_field_npz(path, arrays: dict) -> None:
     """``field.npz`` with ``xs (W,)``, ``ys (H,)``, ``U (H, W)`` (C9)."""
-    write_bytes(path, _npz_bytes({k: arrays[k] for k in ("xs", "ys", "U")}))
+    write_npz(path, {k: arrays[k] for k in ("xs", "ys", "U")})
 
 
 def _settings_dict(settings) -> dict:
@@ -170,9 +158,11 @@ class NavResult:
     Attributes
     ----------
     status : str
-        "reached" (the ESTIMATE within ``goal_tolerance_m`` of the goal),
-        "local_minimum", "collision" (the TRUE robot touched the TRUE world) or
-        "timeout".
+        One of :data:`CLOSED_LOOP_STATUSES`: "reached" (the run stopped because the
+        ESTIMATE was within ``goal_tolerance_m`` of the goal, and the TRUE robot was
+        within it too), "reached_estimate_only" (it stopped on the estimate, but the
+        TRUE robot was farther than the tolerance), "local_minimum", "collision" (the
+        TRUE robot touched the TRUE world) or "timeout".
     times : ndarray, shape (T,)
         s, from the start of the leg (the first row is the start).
     true_poses : ndarray, shape (T, 3)
@@ -187,8 +177,12 @@ class NavResult:
     min_clearance_m : float
         Smallest true gap between the robot's boundary and an obstacle, m.
     true_goal_error_m : float
-        Final TRUE distance to the goal, m (``reached`` is decided on the estimate,
-        the only thing the robot knows; this says how true it was).
+        Final TRUE distance to the goal, m (the robot stops on its estimate, the only
+        thing it knows; this says how true it was).
+    est_goal_error_m : float
+        Final ESTIMATED distance to the goal, m.
+    goal_tolerance_m : float
+        The tolerance both distances were held to, m.
     records : list
         Event-log records of the leg: a TRUTH at the start, then per step its ODOM, its
         OBS (with the true id, None for a false alarm) and a TRUTH — split by the
@@ -211,6 +205,7 @@ class NavResult:
     min_clearance_m: float
     true_goal_error_m: float
     est_goal_error_m: float
+    goal_tolerance_m: float = math.nan
     records: list = dc_field(default_factory=list)
     obs_true_ids: list = dc_field(default_factory=list)
     escape: str = "none"
@@ -237,10 +232,54 @@ class NavResult:
                 "collisions": int(self.collisions),
                 "true_goal_error_m": round(float(self.true_goal_error_m), 9),
                 "est_goal_error_m": round(float(self.est_goal_error_m), 9),
+                "goal_tolerance_m": (None if not math.isfinite(self.goal_tolerance_m)
+                                     else float(self.goal_tolerance_m)),
+                "reached_estimate": self.status in REACHED_STATUSES,
                 "escape": self.escape, "escapes": int(self.escapes),
                 "virtual_obstacles": [[round(float(a), 9), round(float(b), 9)]
                                       for a, b in self.virtual_obstacles],
                 "stuck_events": self.stuck_events}
+
+
+CLOSED_LOOP_STATUSES = ("reached", "reached_estimate_only", "local_minimum", "collision",
+                        "timeout")
+"""Statuses of a closed-loop leg (simulation: the truth is known)."""
+
+REACHED_STATUSES = ("reached", "reached_estimate_only")
+"""The statuses of a leg that stopped because the ESTIMATE was at the goal."""
+
+
+def truthful_status(status: str, true_error_m: float, tolerance_m: float) -> str:
+    """``"reached"`` only when the TRUE position is within the tolerance too.
+
+    A leg stops when the estimate is at the goal (all the robot knows); in simulation
+    the truth says whether it really was.
+
+    Parameters
+    ----------
+    status : str
+        The status decided on the estimate.
+    true_error_m : float
+        TRUE distance to the goal, m.
+    tolerance_m : float
+        m.
+
+    Returns
+    -------
+    str
+        ``status``, or ``"reached_estimate_only"`` for a ``"reached"`` whose true
+        error exceeds ``tolerance_m``.
+
+    Examples
+    --------
+    >>> truthful_status("reached", 0.215, 0.2)
+    'reached_estimate_only'
+    >>> truthful_status("reached", 0.15, 0.2), truthful_status("timeout", 9.0, 0.2)
+    ('reached', 'timeout')
+    """
+    if status == "reached" and not float(true_error_m) <= float(tolerance_m):
+        return "reached_estimate_only"
+    return status
 
 
 def _world_clearance(world, xy) -> float:
@@ -254,15 +293,132 @@ def _slam_map(slam):
             np.asarray(covs, float).reshape(-1, 2, 2))
 
 
+class ClosedLoopLeg:
+    """The bookkeeping of one closed-loop leg, shared by every controller.
+
+    :meth:`step` moves the TRUE robot by a command, feeds the odometry and the
+    observations to the estimator and records the step (event-log records, true and
+    estimated poses, map snapshots, true clearance); :meth:`result` gives the
+    :class:`NavResult`. The controller (field, pure pursuit) only chooses commands.
+
+    Parameters
+    ----------
+    sim : slamnav.simulation.Simulator
+        Stepped in place.
+    est : EkfSlam or DeadReckoner
+        Updated in place.
+    robot_radius_m : float
+        For the true clearance, m.
+    known_ids : bool
+        Pass the true ids to the estimator.
+    snapshot_every : int, optional
+        Keep the estimator's map every this many steps (and at the end).
+    """
+
+    def __init__(self, sim, est, robot_radius_m: float, known_ids: bool,
+                 snapshot_every: int | None = None):
+        from ..types import Truth
+        self.sim, self.est = sim, est
+        self.R = float(robot_radius_m)
+        self.known_ids = bool(known_ids)
+        self.snapshot_every = snapshot_every
+        self.t0 = float(sim.t)
+        self.times = [self.t0]
+        self.true_poses = [np.asarray(sim.pose, float).copy()]
+        self.est_poses = [np.asarray(est.pose, float).copy()]
+        self.est_covs = [np.asarray(est.pose_cov, float).copy()]
+        self.snaps: list = []
+        self.records: list = [Truth(self.t0, *(float(v) for v in sim.pose))]
+        self.ids_per_step: list = []
+        self.min_clear = _world_clearance(sim.world, sim.pose[:2]) - self.R
+        self.collisions = 0
+        self.steps = 0
+        self.wall0 = time.perf_counter()
+
+    def max_steps(self, max_time_s: float) -> int:
+        """Control periods in ``max_time_s``."""
+        return int(math.floor(max_time_s / self.sim.dt_s + 1e-9))
+
+    def step(self, cmd) -> bool:
+        """Drive one period with ``cmd`` = (v m/s, ω rad/s); True when the TRUE robot
+        then overlaps the TRUE world (counted in :attr:`collisions`)."""
+        from ..types import Obs, Truth
+        sim, est = self.sim, self.est
+        st = sim.step(cmd)
+        self.steps += 1
+        est.predict(st.odom)
+        z = np.array([[o.range, o.bearing] for o in st.obs], float).reshape(-1, 2)
+        tid = np.asarray(st.obs_true_ids, int).reshape(-1)
+        if len(z):
+            # false alarms carry id -1 ("no id"), exactly as a replay of the log passes them
+            est.update(st.t, z, tid if self.known_ids else None)
+        self.records.append(st.odom)
+        for o, i in zip(st.obs, tid):
+            self.records.append(Obs(o.t, o.range, o.bearing, int(i) if i >= 0 else None))
+        self.records.append(st.truth if st.truth is not None else
+                            Truth(st.t, *(float(v) for v in sim.pose)))
+        self.ids_per_step.append(tid)
+        self.times.append(float(st.t))
+        self.true_poses.append(np.asarray(sim.pose, float).copy())
+        self.est_poses.append(np.asarray(est.pose, float).copy())
+        self.est_covs.append(np.asarray(est.pose_cov, float).copy())
+        if self.snapshot_every and self.steps % self.snapshot_every == 0:
+            self.snaps.append((float(st.t), *est.landmarks()))
+        c = _world_clearance(sim.world, sim.pose[:2]) - self.R
+        self.min_clear = min(self.min_clear, c)
+        hit = bool(c < 0 or getattr(st, "collided", False))
+        if hit:
+            self.collisions += 1
+        return hit
+
+    def result(self, status: str, goal, tolerance_m: float, true_goal=None,
+               **extra) -> NavResult:
+        """The leg as a :class:`NavResult`, its status made truthful.
+
+        Parameters
+        ----------
+        status : str
+            As decided on the estimate.
+        goal : ndarray, shape (2,)
+            The leg's end in the estimator's frame, m.
+        tolerance_m : float
+            "reached" needs the TRUE position within this of ``true_goal``, m.
+        true_goal : ndarray, shape (2,), optional
+            The end in the simulator's frame (default ``goal``), m.
+        **extra
+            Further :class:`NavResult` fields (escape counts…).
+        """
+        goal = np.asarray(goal, float).reshape(2)
+        goal_true = goal if true_goal is None else np.asarray(true_goal, float).reshape(2)
+        if self.snapshot_every and (not self.snaps or self.snaps[-1][0] != self.times[-1]):
+            self.snaps.append((float(self.times[-1]), *self.est.landmarks()))
+        tp = np.asarray(self.true_poses)
+        ep = np.asarray(self.est_poses)
+        true_err = float(np.hypot(*(tp[-1, :2] - goal_true)))
+        return NavResult(status=truthful_status(status, true_err, tolerance_m),
+                         times=np.asarray(self.times), true_poses=tp, est_poses=ep,
+                         est_covs=np.asarray(self.est_covs).reshape(-1, 3, 3),
+                         snapshots=self.snaps, steps=self.steps,
+                         collisions=self.collisions, min_clearance_m=self.min_clear,
+                         true_goal_error_m=true_err,
+                         est_goal_error_m=float(np.hypot(*(ep[-1, :2] - goal))),
+                         goal_tolerance_m=float(tolerance_m), records=self.records,
+                         obs_true_ids=self.ids_per_step,
+                         wall_s=time.perf_counter() - self.wall0, **extra)
+
+
 def navigate_closed_loop(sim, slam, field_settings: FieldSettings, goal, max_time_s: float,
                          rng=None, known_ids: bool | None = None, stop_on_collision=True,
                          planner_settings=None, robot=None, progress=None,
-                         snapshot_every: int | None = None) -> NavResult:
+                         snapshot_every: int | None = None, true_goal=None) -> NavResult:
     """Drive a simulated robot to ``goal`` with the field acting on the EKF estimate.
 
     Each period: the navigator reads the filter's pose and map, commands (v, ω); the
     simulator moves the true robot and senses; the filter predicts with the odometry
     and updates with the observations. Collisions are checked against the true world.
+    The run stops when the ESTIMATE is within ``goal_tolerance_m`` of the goal; it is
+    reported "reached" only if the TRUE position is within it too, else
+    "reached_estimate_only" (:func:`truthful_status`).
 
     Parameters
     ----------
@@ -289,13 +445,15 @@ def navigate_closed_loop(sim, slam, field_settings: FieldSettings, goal, max_tim
         ``progress(t)`` after each step.
     snapshot_every : int, optional
         Keep the filter's map every this many steps (and at the end).
+    true_goal : ndarray, shape (2,), optional
+        The goal in the simulator's (true) frame, m (default ``goal``: the filter
+        starts in the true frame).
 
     Returns
     -------
     NavResult
     """
     from ..planning.potential_field import FieldNavigator
-    from ..types import Obs, Truth
 
     s = field_settings
     goal = np.asarray(goal, float).reshape(2)
@@ -306,78 +464,32 @@ def navigate_closed_loop(sim, slam, field_settings: FieldSettings, goal, max_tim
     nav = FieldNavigator(s, goal, rng=np.random.default_rng(0) if rng is None else rng,
                          max_speed_mps=vmax, max_omega_radps=wmax,
                          planner_settings=planner_settings)
-    world = sim.world
     R = s.robot_radius_m if robot is None else float(getattr(robot, "radius_m",
                                                              s.robot_radius_m))
-    t0 = float(sim.t)
-    times = [t0]
-    true_poses = [np.asarray(sim.pose, float).copy()]
-    est_poses = [np.asarray(slam.pose, float).copy()]
-    est_covs = [np.asarray(slam.pose_cov, float).copy()]
-    snaps: list = []
-    records: list = [Truth(t0, *(float(v) for v in sim.pose))]
-    ids_per_step: list = []
-    min_clear = _world_clearance(world, sim.pose[:2]) - R
-    collisions = 0
+    leg = ClosedLoopLeg(sim, slam, R, known_ids, snapshot_every)
     status = "timeout"
-    steps = 0
-    wall0 = time.perf_counter()
-    n_max = int(math.floor(max_time_s / sim.dt_s + 1e-9))
-    for _ in range(n_max):
+    for _ in range(leg.max_steps(max_time_s)):
         means, covs = _slam_map(slam)
-        v, w = nav.command(float(sim.t) - t0, np.asarray(slam.pose, float), means, covs)
+        v, w = nav.command(float(sim.t) - leg.t0, np.asarray(slam.pose, float), means, covs)
         if nav.status is not None:
             status = nav.status
             break
-        st = sim.step((v, w))
-        steps += 1
-        slam.predict(st.odom)
-        z = np.array([[o.range, o.bearing] for o in st.obs], float).reshape(-1, 2)
-        tid = np.asarray(st.obs_true_ids, int).reshape(-1)
-        if len(z):
-            # false alarms carry id -1 ("no id"), exactly as a replay of the log passes them
-            slam.update(st.t, z, tid if known_ids else None)
-        records.append(st.odom)
-        for o, i in zip(st.obs, tid):
-            records.append(Obs(o.t, o.range, o.bearing, int(i) if i >= 0 else None))
-        records.append(st.truth if st.truth is not None else
-                       Truth(st.t, *(float(v) for v in sim.pose)))
-        ids_per_step.append(tid)
-        times.append(float(st.t))
-        true_poses.append(np.asarray(sim.pose, float).copy())
-        est_poses.append(np.asarray(slam.pose, float).copy())
-        est_covs.append(np.asarray(slam.pose_cov, float).copy())
-        if snapshot_every and steps % snapshot_every == 0:
-            snaps.append((float(st.t), *slam.landmarks()))
-        c = _world_clearance(world, sim.pose[:2]) - R
-        min_clear = min(min_clear, c)
+        hit = leg.step((v, w))
         if progress is not None:
-            progress(float(st.t))
-        if c < 0 or getattr(st, "collided", False):
-            collisions += 1
-            if stop_on_collision:
-                status = "collision"
-                break
+            progress(leg.times[-1])
+        if hit and stop_on_collision:
+            status = "collision"
+            break
     else:
-        means, covs = _slam_map(slam)
         e = np.asarray(slam.pose, float)[:2]
         if math.hypot(e[0] - goal[0], e[1] - goal[1]) <= s.goal_tolerance_m:
             status = "reached"
-    if status == "timeout" and collisions and not stop_on_collision:
+    if status == "timeout" and leg.collisions and not stop_on_collision:
         status = "collision"
-    tp = np.asarray(true_poses)
-    ep = np.asarray(est_poses)
-    if snapshot_every and (not snaps or snaps[-1][0] != times[-1]):
-        snaps.append((float(times[-1]), *slam.landmarks()))
-    return NavResult(status=status, times=np.asarray(times), true_poses=tp, est_poses=ep,
-                     est_covs=np.asarray(est_covs).reshape(-1, 3, 3), snapshots=snaps,
-                     steps=steps, collisions=collisions, min_clearance_m=min_clear,
-                     true_goal_error_m=float(np.hypot(*(tp[-1, :2] - goal))),
-                     est_goal_error_m=float(np.hypot(*(ep[-1, :2] - goal))),
-                     records=records, obs_true_ids=ids_per_step,
-                     escape=s.escape_resolved, escapes=nav.escape.tries,
-                     virtual_obstacles=nav.escape.extra_obstacles()[0].copy(),
-                     stuck_events=nav.stuck_events, wall_s=time.perf_counter() - wall0)
+    return leg.result(status, goal, s.goal_tolerance_m, true_goal=true_goal,
+                      escape=s.escape_resolved, escapes=nav.escape.tries,
+                      virtual_obstacles=nav.escape.extra_obstacles()[0].copy(),
+                      stuck_events=nav.stuck_events)
 
 
 @dataclass
@@ -445,6 +557,67 @@ class NavigationRun:
         return out
 
 
+def scenario_slam_settings(scenario):
+    """The event log's PARAM records and the filter's settings for a scenario: noise
+    resolved from the PARAMs, the initial pose the true start unless the scenario's
+    ``slam.initial_pose`` says otherwise (so map and truth share a frame).
+
+    Returns
+    -------
+    params : list of Param
+    settings : SlamSettings
+    """
+    from ..simulation.run import log_params
+    from ..slam import resolve_settings
+    params = log_params(scenario)
+    ss, _ = resolve_settings(params, scenario.slam)
+    if tuple(ss.initial_pose) == (0.0, 0.0, 0.0):
+        ss = ss.model_copy(update={"initial_pose": tuple(float(v)
+                                                         for v in scenario.start_pose)})
+    return params, ss
+
+
+def scenario_simulator(scenario):
+    """The TRUE world of a scenario and a simulator at its start pose (the scenario's
+    noise stream), shape ``(world, sim)``."""
+    from ..simulation import Simulator
+    from ..simulation.run import build_scenario_world, scenario_rngs
+    world = build_scenario_world(scenario)
+    _, noise_rng = scenario_rngs(scenario.seed)
+    sim = Simulator(world, scenario.robot, scenario.sensor, scenario.dt_s,
+                    np.asarray(scenario.start_pose, float), noise_rng)
+    return world, sim
+
+
+def goal_in_filter_frame(scenario, slam_settings):
+    """The scenario's goal carried from the true frame into the filter's, shape (2,), m."""
+    from ..geometry import inverse_transform_point, transform_point
+    start = np.asarray(scenario.start_pose, float)
+    init = np.asarray(slam_settings.initial_pose, float)
+    goal = np.asarray(scenario.goal, float)
+    return np.asarray(transform_point(init, inverse_transform_point(start, goal)),
+                      float).reshape(2)
+
+
+def first_scan(sim, est, known_ids: bool) -> list:
+    """The t = 0 scan, before the first move (as ``simulate`` records it): fed to the
+    estimator, returned as OBS records (true ids; None for a false alarm)."""
+    from ..types import Obs
+    st0 = sim.observe_now()
+    z0 = np.array([[o.range, o.bearing] for o in st0.obs], float).reshape(-1, 2)
+    tid0 = np.asarray(st0.obs_true_ids, int).reshape(-1)
+    if len(z0):
+        est.update(st0.t, z0, tid0 if known_ids else None)
+    return [Obs(o.t, o.range, o.bearing, int(i) if i >= 0 else None)
+            for o, i in zip(st0.obs, tid0)]
+
+
+def escape_rng(seed: int):
+    """The random-walk escape's own stream of a scenario seed (it never shifts the
+    simulator's noise; ``navigate`` and ``mission`` share it)."""
+    return np.random.default_rng(np.random.SeedSequence(int(seed)).spawn(3)[2])
+
+
 def navigate_scenario(scenario, seed: int | None = None,
                       field_settings: FieldSettings | None = None,
                       max_time_s: float | None = None, progress=None,
@@ -475,47 +648,27 @@ def navigate_scenario(scenario, seed: int | None = None,
     -------
     NavigationRun
     """
-    from ..geometry import inverse_transform_point, transform_point
-    from ..simulation import Simulator
-    from ..simulation.run import build_scenario_world, log_params, scenario_rngs
-    from ..slam import EkfSlam, resolve_settings
-    from ..types import Landmark, Obs
+    from ..slam import EkfSlam
+    from ..types import Landmark, Truth
 
     if seed is not None:
         scenario = scenario.model_copy(update={"seed": int(seed)})
     if scenario.goal is None:
         raise InputError("the scenario has no goal; add goal = [x, y]", key="goal")
     fs = field_settings if field_settings is not None else scenario.field
-    world = build_scenario_world(scenario)
-    _, noise_rng = scenario_rngs(scenario.seed)
-    start = np.asarray(scenario.start_pose, float)
-    sim = Simulator(world, scenario.robot, scenario.sensor, scenario.dt_s, start, noise_rng)
-    params = log_params(scenario)
-    ss, _ = resolve_settings(params, scenario.slam)
-    if tuple(ss.initial_pose) == (0.0, 0.0, 0.0):
-        ss = ss.model_copy(update={"initial_pose": tuple(float(v) for v in start)})
-    init = np.asarray(ss.initial_pose, float)
-    goal_world = np.asarray(scenario.goal, float)
-    goal = np.asarray(transform_point(init, inverse_transform_point(start, goal_world)),
-                      float).reshape(2)
+    world, sim = scenario_simulator(scenario)
+    params, ss = scenario_slam_settings(scenario)
+    goal = goal_in_filter_frame(scenario, ss)
     slam = EkfSlam(ss)
     known = ss.association == "known"
-    # the t = 0 scan, before the first move (as `simulate` records it)
-    st0 = sim.observe_now()
-    z0 = np.array([[o.range, o.bearing] for o in st0.obs], float).reshape(-1, 2)
-    tid0 = np.asarray(st0.obs_true_ids, int).reshape(-1)
-    if len(z0):
-        slam.update(st0.t, z0, tid0 if known else None)
-    first = [Obs(o.t, o.range, o.bearing, int(i) if i >= 0 else None)
-             for o, i in zip(st0.obs, tid0)]
-    # a separate stream for the random-walk escape, so it never shifts the noise
-    esc_rng = np.random.default_rng(np.random.SeedSequence(int(scenario.seed)).spawn(3)[2])
+    first = first_scan(sim, slam, known)
+    esc_rng = escape_rng(scenario.seed)
     nav = navigate_closed_loop(sim, slam, fs, goal,
                                scenario.duration_s if max_time_s is None else max_time_s,
                                rng=esc_rng, known_ids=known,
                                planner_settings=scenario.planner, robot=scenario.robot,
-                               progress=progress, snapshot_every=snapshot_every)
-    from ..types import Truth
+                               progress=progress, snapshot_every=snapshot_every,
+                               true_goal=np.asarray(scenario.goal, float))
     body = [r for r in nav.records if not isinstance(r, Truth)]
     truths = [r for r in nav.records if isinstance(r, Truth)]
     log_records = list(params) + first + body
@@ -549,6 +702,29 @@ def online_slam_run(slam, nav: NavResult, settings):
                    summary=summary)
 
 
+def write_run_logs(out, scenario, log_records, truth_records, with_ids: bool,
+                   command: str) -> None:
+    """``log.txt`` (PARAM, ODOM, OBS; ids only ``with_ids``) and ``truth.txt``
+    (LANDMARK, TRUTH) of a closed-loop run of ``slamnav <command>``."""
+    from ..io.eventlog import write_log
+    sc = scenario
+    write_log(Path(out) / "log.txt", log_records, with_ids=with_ids,
+              comments=[f"slamnav {command}: scenario {sc.name}, seed {sc.seed}, "
+                        f"dt {sc.dt_s!r} s"])
+    write_log(Path(out) / "truth.txt", truth_records,
+              comments=[f"ground truth of scenario {sc.name}, seed {sc.seed}"])
+
+
+def add_summary_files(out, names) -> None:
+    """Add ``names`` to the ``files`` list of ``out/summary.json`` (which lists the
+    files :func:`slamnav.io.results.write_slam_result` wrote)."""
+    import json
+    sp = Path(out) / "summary.json"
+    summ = json.loads(sp.read_text(encoding="utf-8"))
+    summ["files"] = sorted(set(summ.get("files", [])) | set(names))
+    write_json(sp, summ)
+
+
 def write_navigation_result(out_dir, run: NavigationRun, scenario=None,
                             max_cells: int = 300) -> dict:
     """Write the C9 result directory of a closed-loop navigation (no figures).
@@ -575,18 +751,13 @@ def write_navigation_result(out_dir, run: NavigationRun, scenario=None,
         Arrays for a figure: the field (``xs``, ``ys``, ``U``, ``grad``), ``means``,
         ``radii``, the ``slam`` run.
     """
-    from ..io.eventlog import write_log
     from ..io.results import write_slam_result
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     sc = run.scenario
-    known = run.slam_settings.association == "known"
-    write_log(out / "log.txt", run.log_records, with_ids=known,
-              comments=[f"slamnav navigate: scenario {sc.name}, seed {sc.seed}, "
-                        f"dt {sc.dt_s!r} s"])
-    write_log(out / "truth.txt", run.truth_records,
-              comments=[f"ground truth of scenario {sc.name}, seed {sc.seed}"])
+    write_run_logs(out, sc, run.log_records, run.truth_records,
+                   run.slam_settings.association == "known", "navigate")
     slam_run = run.slam_run
     nav = run.nav
     fs = sc.field
@@ -602,12 +773,6 @@ def write_navigation_result(out_dir, run: NavigationRun, scenario=None,
              "goal": [float(v) for v in run.goal],
              "field_settings": _settings_dict(fs)}
     write_slam_result(out, slam_run, run.slam_settings, extra=extra)
-    # summary.json lists the files it knows; add ours
-    import json
-    sp = out / "summary.json"
-    summ = json.loads(sp.read_text())
-    summ["files"] = sorted(set(summ.get("files", [])) | {
-        "log.txt", "truth.txt", "path_to_goal.csv", "field.npz"})
-    write_json(sp, summ)
+    add_summary_files(out, {"log.txt", "truth.txt", "path_to_goal.csv", "field.npz"})
     arrays.update(means=means, radii=r, slam=slam_run, virtual=nav.virtual_obstacles)
     return arrays

@@ -9,6 +9,12 @@
 * ``to_home`` — pure pursuit of the route on the estimate, SLAM still in the loop.
 
 The simulator moves the true robot; collisions are counted against the true world.
+A leg stops when the ESTIMATE is at its end (all the robot knows) and reports
+"reached" only when the TRUE position is within the leg's tolerance too, else
+"reached_estimate_only" (:func:`slamnav.mission.navigate.truthful_status`). The state
+machine moves on after either (the robot cannot tell them apart), so planning home
+starts wherever the estimate said the goal was; ``reached_goal`` in the summary needs
+the TRUE final position within ``mission.goal_success_m`` of the goal.
 The same scenario and seed is then driven again with :class:`DeadReckoner` in place of
 the filter (pose and obstacle map from odometry alone), and the true final distance to
 the start of both is reported. :func:`write_mission_result` writes the result
@@ -18,7 +24,6 @@ directory (C9) with byte-identical files for the same seed.
 from __future__ import annotations
 
 import io as _io
-import json
 import math
 import time
 from dataclasses import dataclass, field
@@ -47,7 +52,8 @@ def _length(xy) -> float:
 
 def follow_closed_loop(sim, est, path, follow_settings, home, max_time_s: float,
                        known_ids: bool = False, robot=None, stop_on_collision: bool = True,
-                       replan_after_s: float = 0.0, snapshot_every: int | None = None):
+                       replan_after_s: float = 0.0, snapshot_every: int | None = None,
+                       true_home=None):
     """Drive a simulated robot along ``path`` with pure pursuit on the estimate.
 
     Each period: the follower reads the estimator's pose, commands (v, ω); the
@@ -77,81 +83,41 @@ def follow_closed_loop(sim, est, path, follow_settings, home, max_time_s: float,
         Return ``"replan"`` after this much time (0 = never), s.
     snapshot_every : int, optional
         Keep the estimator's map every this many steps.
+    true_home : ndarray, shape (2,), optional
+        ``home`` in the simulator's (true) frame, m (default ``home``).
 
     Returns
     -------
     slamnav.mission.navigate.NavResult
         ``status``: "reached" (the follower is done: the ESTIMATE is at the end of the
-        route), "replan", "collision" or "timeout".
+        route, and the TRUE position within ``follow_settings.goal_tolerance_m`` of
+        home), "reached_estimate_only" (done on the estimate, the truth farther),
+        "replan", "collision" or "timeout".
     """
     from ..planning import PurePursuit
-    from ..types import Obs, Truth
-    from .navigate import NavResult
+    from .navigate import ClosedLoopLeg
 
     pp = PurePursuit(follow_settings)
     path = np.asarray(path, float).reshape(-1, 2)
-    home = np.asarray(home, float).reshape(2)
-    world = sim.world
     R = float(getattr(robot, "radius_m", 0.0)) if robot is not None else 0.0
-    t0 = float(sim.t)
-    times = [t0]
-    true_poses = [sim.pose]
-    est_poses = [np.asarray(est.pose, float).copy()]
-    est_covs = [np.asarray(est.pose_cov, float).copy()]
-    records: list = [Truth(t0, *(float(v) for v in sim.pose))]
-    ids_per_step: list = []
-    snaps: list = []
-    min_clear = float(np.asarray(world.clearance(sim.pose[:2].reshape(1, 2))).ravel()[0]) - R
-    collisions, steps, status = 0, 0, "timeout"
-    wall0 = time.perf_counter()
-    n_max = int(math.floor(max_time_s / sim.dt_s + 1e-9))
+    leg = ClosedLoopLeg(sim, est, R, known_ids, snapshot_every)
+    status = "timeout"
     n_replan = int(math.floor(replan_after_s / sim.dt_s + 1e-9)) if replan_after_s > 0 else 0
-    for _ in range(n_max):
+    for _ in range(leg.max_steps(max_time_s)):
         v, w, done = pp.command(np.asarray(est.pose, float), path)
         if done:
             status = "reached"
             break
-        if n_replan and steps >= n_replan:
+        if n_replan and leg.steps >= n_replan:
             status = "replan"
             break
-        st = sim.step((v, w))
-        steps += 1
-        est.predict(st.odom)
-        z = np.array([[o.range, o.bearing] for o in st.obs], float).reshape(-1, 2)
-        tid = np.asarray(st.obs_true_ids, int).reshape(-1)
-        if len(z):
-            est.update(st.t, z, tid if known_ids else None)
-        records.append(st.odom)
-        for o, i in zip(st.obs, tid):
-            records.append(Obs(o.t, o.range, o.bearing, int(i) if i >= 0 else None))
-        records.append(st.truth)
-        ids_per_step.append(tid)
-        times.append(float(st.t))
-        true_poses.append(sim.pose)
-        est_poses.append(np.asarray(est.pose, float).copy())
-        est_covs.append(np.asarray(est.pose_cov, float).copy())
-        if snapshot_every and steps % snapshot_every == 0:
-            snaps.append((float(st.t), *est.landmarks()))
-        c = float(np.asarray(world.clearance(sim.pose[:2].reshape(1, 2))).ravel()[0]) - R
-        min_clear = min(min_clear, c)
-        if c < 0 or st.collided:
-            collisions += 1
-            if stop_on_collision:
-                status = "collision"
-                break
+        if leg.step((v, w)) and stop_on_collision:
+            status = "collision"
+            break
     else:
         if pp.command(np.asarray(est.pose, float), path)[2]:
             status = "reached"
-    if snapshot_every and (not snaps or snaps[-1][0] != times[-1]):
-        snaps.append((float(times[-1]), *est.landmarks()))
-    tp, ep = np.asarray(true_poses), np.asarray(est_poses)
-    return NavResult(status=status, times=np.asarray(times), true_poses=tp, est_poses=ep,
-                     est_covs=np.asarray(est_covs).reshape(-1, 3, 3), steps=steps,
-                     collisions=collisions, min_clearance_m=min_clear,
-                     true_goal_error_m=float(np.hypot(*(tp[-1, :2] - home))),
-                     est_goal_error_m=float(np.hypot(*(ep[-1, :2] - home))),
-                     records=records, obs_true_ids=ids_per_step, snapshots=snaps,
-                     wall_s=time.perf_counter() - wall0)
+    return leg.result(status, home, follow_settings.goal_tolerance_m, true_goal=true_home)
 
 
 @dataclass
@@ -249,7 +215,9 @@ class Drive:
 
     @property
     def reached_goal(self) -> bool:
-        return self.goal_leg.status == "reached"
+        """The way out stopped because the ESTIMATE was at the goal (true or not)."""
+        from .navigate import REACHED_STATUSES
+        return self.goal_leg.status in REACHED_STATUSES
 
     @property
     def collisions(self) -> int:
@@ -372,46 +340,38 @@ class MissionRun:
         return out
 
 
+def _outcome(status: str) -> str:
+    """A leg's status as the state machine's outcome: the robot cannot tell
+    "reached_estimate_only" from "reached" (the truth says it afterwards)."""
+    return "reached" if status == "reached_estimate_only" else status
+
+
 def _drive(scenario, estimator: str, slam_settings, progress=None) -> Drive:
     """Execute the state machine once with the given estimator."""
-    from ..config.planner import PlannerSettings  # noqa: F401  (type of scenario.planner)
-    from ..geometry import inverse_transform_point, transform_point
     from ..planning import plan_route
-    from ..simulation import Simulator
-    from ..simulation.run import build_scenario_world, scenario_rngs
-    from ..types import Obs
     from .dead_reckoning import DeadReckoner
-    from .navigate import navigate_closed_loop
+    from .navigate import (escape_rng, first_scan, goal_in_filter_frame,
+                           navigate_closed_loop, scenario_simulator)
 
     wall0 = time.perf_counter()
     ms = scenario.mission
-    world = build_scenario_world(scenario)
-    _, noise_rng = scenario_rngs(scenario.seed)
+    _, sim = scenario_simulator(scenario)
     start = np.asarray(scenario.start_pose, float)
-    sim = Simulator(world, scenario.robot, scenario.sensor, scenario.dt_s, start, noise_rng)
     init = np.asarray(slam_settings.initial_pose, float)
     goal_true = np.asarray(scenario.goal, float)
-    goal_est = np.asarray(transform_point(init, inverse_transform_point(start, goal_true)),
-                          float).reshape(2)
+    goal_est = goal_in_filter_frame(scenario, slam_settings)
     home_est = init[:2].copy()
+    known = slam_settings.association == "known"
     if estimator == "ekf_slam":
         from ..slam import EkfSlam
         est = EkfSlam(slam_settings)
-        known = slam_settings.association == "known"
     else:
         off = np.asarray(slam_settings.sensor_offset, float)
         est = DeadReckoner(init, merge_m=ms.dr_merge_m, offset=off if off.any() else None,
                            noise=slam_settings.odometry_noise.model_dump())
-        known = slam_settings.association == "known"
-    st0 = sim.observe_now()
-    z0 = np.array([[o.range, o.bearing] for o in st0.obs], float).reshape(-1, 2)
-    tid0 = np.asarray(st0.obs_true_ids, int).reshape(-1)
-    if len(z0):
-        est.update(st0.t, z0, tid0 if known else None)
-    first = [Obs(o.t, o.range, o.bearing, int(i) if i >= 0 else None)
-             for o, i in zip(st0.obs, tid0)]
+    first = first_scan(sim, est, known)
     # the same escape stream as `navigate`, so the way out matches `slamnav navigate`
-    esc_rng = np.random.default_rng(np.random.SeedSequence(int(scenario.seed)).spawn(3)[2])
+    esc_rng = escape_rng(scenario.seed)
     follow = scenario.planner.follow.model_copy(
         update={"goal_tolerance_m": ms.home_tolerance_m,
                 "speed_mps": min(scenario.planner.follow.speed_mps,
@@ -432,9 +392,10 @@ def _drive(scenario, estimator: str, slam_settings, progress=None) -> Drive:
                                             rng=esc_rng, known_ids=known,
                                             stop_on_collision=ms.stop_on_collision,
                                             planner_settings=scenario.planner,
-                                            robot=scenario.robot, snapshot_every=snap)
+                                            robot=scenario.robot, snapshot_every=snap,
+                                            true_goal=goal_true)
             goal_map = est.landmarks()
-            state = transition(state, goal_leg.status)
+            state = transition(state, _outcome(goal_leg.status))
         elif state.name == "plan":
             _, means, covs = est.landmarks()
             seen = np.concatenate([leg.est_poses[:, :2] for leg in [goal_leg] + home_legs])
@@ -451,9 +412,9 @@ def _drive(scenario, estimator: str, slam_settings, progress=None) -> Drive:
                                      known_ids=known, robot=scenario.robot,
                                      stop_on_collision=ms.stop_on_collision,
                                      replan_after_s=ms.replan_every_s,
-                                     snapshot_every=snap)
+                                     snapshot_every=snap, true_home=start[:2])
             home_legs.append(leg)
-            outcome = leg.status
+            outcome = _outcome(leg.status)
             if outcome == "replan" and left - (leg.times[-1] - leg.times[0]) <= 0:
                 outcome = "timeout"
             state = transition(state, outcome)
@@ -518,9 +479,9 @@ def run_mission(scenario, seed: int | None = None, *, dead_reckoning: bool | Non
     ConfigError
         The start or the goal lies in an obstacle or outside the world.
     """
-    from ..simulation.run import build_scenario_world, log_params
-    from ..slam import resolve_settings
+    from ..simulation.run import build_scenario_world
     from ..types import Landmark, Truth
+    from .navigate import scenario_slam_settings
 
     wall0 = time.perf_counter()
     if seed is not None:
@@ -528,11 +489,7 @@ def run_mission(scenario, seed: int | None = None, *, dead_reckoning: bool | Non
     if scenario.goal is None:
         raise InputError("the scenario has no goal; add goal = [x, y]", key="goal")
     world = build_scenario_world(scenario)
-    params = log_params(scenario)
-    ss, _ = resolve_settings(params, scenario.slam)
-    if tuple(ss.initial_pose) == (0.0, 0.0, 0.0):
-        ss = ss.model_copy(update={"initial_pose": tuple(float(v)
-                                                         for v in scenario.start_pose)})
+    params, ss = scenario_slam_settings(scenario)
     drive = _drive(scenario, "ekf_slam", ss, progress)
     do_dr = scenario.mission.dead_reckoning if dead_reckoning is None else dead_reckoning
     dr = _drive(scenario, "dead_reckoning", ss, progress) if do_dr else None
@@ -583,21 +540,17 @@ def write_mission_result(out_dir, run: MissionRun) -> dict:
     dict
         Arrays for the report: ``field`` (xs, ys, U, grad, means, radii).
     """
-    from ..io.eventlog import write_log
     from ..io.results import write_npz, write_slam_result
     from ..planning.potential_field import effective_radii
-    from .navigate import field_arrays, write_field_npz, write_path_csv
+    from .navigate import (add_summary_files, field_arrays, write_field_npz,
+                           write_path_csv, write_run_logs)
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     sc = run.scenario
     d = run.slam
-    known = run.slam_settings.association == "known"
-    write_log(out / "log.txt", run.log_records, with_ids=known,
-              comments=[f"slamnav mission: scenario {sc.name}, seed {sc.seed}, "
-                        f"dt {sc.dt_s!r} s"])
-    write_log(out / "truth.txt", run.truth_records,
-              comments=[f"ground truth of scenario {sc.name}, seed {sc.seed}"])
+    write_run_logs(out, sc, run.log_records, run.truth_records,
+                   run.slam_settings.association == "known", "mission")
     files = {"log.txt", "truth.txt", "path_to_goal.csv", "field.npz", "scenario.toml"}
     write_path_csv(out / "path_to_goal.csv", d.goal_leg.true_poses[:, :2])
     if d.home_legs:
@@ -633,10 +586,7 @@ def write_mission_result(out_dir, run: MissionRun) -> dict:
     summary = run.summary()
     summary["scenario_settings"] = sc.model_dump(mode="json")
     write_slam_result(out, run.slam_run, run.slam_settings, extra=summary)
-    sp = out / "summary.json"
-    summ = json.loads(sp.read_text())
-    summ["files"] = sorted(set(summ.get("files", [])) | files)
-    write_json(sp, summ)
+    add_summary_files(out, files)
     timing = {"wall_s": round(float(run.wall_s), 3),
               "slam_drive_s": round(float(d.wall_s), 3),
               "dead_reckoning_drive_s": None if run.dead_reckoning is None else

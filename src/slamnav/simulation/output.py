@@ -13,15 +13,13 @@ Every file is written atomically and byte-identically for the same scenario and 
 
 from __future__ import annotations
 
-import io as _io
-import zipfile
 from pathlib import Path
 
 import numpy as np
 import tomli_w
 
 from ..config.base import to_toml_dict
-from ..io.atomic import write_bytes, write_json, write_text
+from ..io.atomic import npz_bytes, write_json, write_npz, write_text  # npz_bytes: re-export
 from ..io.eventlog import write_log
 from .run import SimRun
 
@@ -31,20 +29,6 @@ def scenario_toml_text(scenario) -> str:
     head = (f"# resolved settings of scenario {scenario.name!r}, seed {scenario.seed}\n"
             f"# rerun: slamnav simulate scenario.toml --out DIR\n")
     return head + tomli_w.dumps(to_toml_dict(scenario))
-
-
-def npz_bytes(arrays: dict) -> bytes:
-    """An ``.npz`` archive with fixed timestamps (``np.savez`` stamps the clock time)."""
-    buf = _io.BytesIO()
-    with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_DEFLATED) as zf:
-        for name in sorted(arrays):
-            info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
-            info.compress_type = zipfile.ZIP_DEFLATED
-            arr = _io.BytesIO()
-            np.lib.format.write_array(arr, np.ascontiguousarray(arrays[name]),
-                                      allow_pickle=False)
-            zf.writestr(info, arr.getvalue())
-    return buf.getvalue()
 
 
 def write_simulation(out_dir, run: SimRun, with_ids: bool = False) -> dict[str, Path]:
@@ -79,10 +63,10 @@ def write_simulation(out_dir, run: SimRun, with_ids: bool = False) -> dict[str, 
     write_json(paths["summary"], summary)
     if run.scans:
         paths["scans"] = out / "scans.npz"
-        write_bytes(paths["scans"], npz_bytes({
+        write_npz(paths["scans"], {
             "t": np.array([s.t for s in run.scans], float),
             "angles": np.stack([s.angles for s in run.scans]),
-            "ranges": np.stack([s.ranges for s in run.scans])}))
+            "ranges": np.stack([s.ranges for s in run.scans])})
     return paths
 
 

@@ -12,6 +12,14 @@ preallocated buffer, in one thread and outside any BLAS thread pool (issue 3 rep
 ~16 ms stalls on 2 cores when numpy's and scipy's OpenBLAS pools spin against each
 other; with numba the hot path calls neither). Without numba: numpy's ``W @ W.T``
 (a syrk, exactly symmetric) and a subtraction, through numpy's BLAS only.
+
+The filter itself uses the ``*_upper`` kernels: P is kept exact only on and above the
+diagonal (plus the full robot block P[:3, :3]); they read only that part and
+``sub_outer_upper`` writes only that part — half the memory traffic of the O(N²)
+downdate, which is bound by memory bandwidth (two threads did not help on the 2-core
+project machine, and numba's ``parallel=True`` stalled ~16 ms per call there).
+``mirror_upper`` restores the lower triangle when a full P is needed. The full-matrix
+kernels stay for other callers and as references in the tests.
 """
 
 from __future__ import annotations
@@ -23,8 +31,10 @@ import numpy as np
 __all__ = ["sub_outer", "sub_outer_numpy", "symmetrize", "predict_obs", "predict_obs_numpy",
            "mahal_matrix", "mahal_matrix_numpy", "correct_prep", "correct_prep_numpy",
            "gain_factor", "gain_factor_numpy", "fused_update", "fused_update_numpy",
-           "sensor_params",
-           "BACKEND"]
+           "sensor_params", "sub_outer_upper", "sub_outer_upper_numpy",
+           "correct_prep_upper", "correct_prep_upper_numpy", "fused_update_upper",
+           "fused_update_upper_numpy", "mirror_upper", "mirror_upper_numpy",
+           "nn_assign", "joint_cov", "joint_cov_numpy", "BACKEND"]
 
 
 def sub_outer_numpy(P, n, WT):
@@ -186,6 +196,85 @@ def fused_update_numpy(x, P, N, slots, z, R, off):
     x[2] = _wrap(x[2])
     sub_outer_numpy(P, N, WT)
     return d2
+
+
+def _cols_of(slots):
+    cols = np.empty(3 + 2 * slots.size, dtype=np.int64)
+    cols[:3] = (0, 1, 2)
+    cols[3::2] = 3 + 2 * slots
+    cols[4::2] = 4 + 2 * slots
+    return cols
+
+
+def sub_outer_upper_numpy(P, n, WT):
+    """Fallback of :func:`sub_outer_upper`: the full ``P[:n, :n] -= WT.T @ WT``.
+
+    Its upper triangle is what the upper-storage filter reads; the robot block is
+    mirrored so that P[:3, :3] stays full.
+    """
+    sub_outer_numpy(P, n, WT)
+    _mirror3(P, n)
+
+
+def _mirror3(P, n):
+    for i in range(1, min(3, n)):
+        for j in range(i):
+            P[i, j] = P[j, i]
+
+
+def correct_prep_upper_numpy(P, N, slots, Hx, Hm, R):
+    """:func:`correct_prep_numpy` reading only the upper triangle of P (i ≤ j).
+
+    Entry (i, c) of P for the five columns c of each observation is taken from row c
+    where i ≥ c and from column c above the diagonal.
+    """
+    cols = _cols_of(slots)
+    rows = P[cols, :N]                                   # P[c, i], valid for i >= c
+    above = P[:N, cols].T                                # P[i, c], valid for i <= c
+    Pc = np.where(np.arange(N)[None, :] >= cols[:, None], rows, above)   # (3+2k, N)
+    k = slots.size
+    Hs = np.zeros((2 * k, 3 + 2 * k))
+    Hs[:, :3] = Hx.reshape(2 * k, 3)
+    q = np.arange(k)
+    r0, c0 = 2 * q, 3 + 2 * q
+    Hs[r0, c0] = Hm[:, 0, 0]
+    Hs[r0, c0 + 1] = Hm[:, 0, 1]
+    Hs[r0 + 1, c0] = Hm[:, 1, 0]
+    Hs[r0 + 1, c0 + 1] = Hm[:, 1, 1]
+    PHt = Pc.T @ Hs.T
+    S = Hs @ PHt[cols]
+    S = 0.5 * (S + S.T)
+    S[r0, r0] += R[0, 0]
+    S[r0 + 1, r0 + 1] += R[1, 1]
+    S[r0, r0 + 1] += R[0, 1]
+    S[r0 + 1, r0] += R[1, 0]
+    return PHt, S
+
+
+def fused_update_upper_numpy(x, P, N, slots, z, R, off):
+    """:func:`fused_update_numpy` for upper-triangle storage of P.
+
+    Reads P only where i ≤ j (and the full robot block P[:3, :3]), and leaves the
+    upper triangle and the robot block exact; the rest of the lower triangle is not
+    maintained (mirror with :func:`mirror_upper` before reading it).
+    """
+    zp, S1, Hx, Hm = predict_obs_numpy(x, P, slots, R, sensor_params(x, off))
+    d2 = np.diagonal(mahal_matrix_numpy(z, zp, S1)).copy()
+    nu = (z - zp).ravel()
+    nu[1::2] = _wrap(nu[1::2])
+    PHt, S = correct_prep_upper_numpy(P, N, slots, Hx, Hm, R)
+    WT, y = gain_factor_numpy(PHt, S, nu)
+    x[:N] += WT.T @ y
+    x[2] = _wrap(x[2])
+    sub_outer_upper_numpy(P, N, WT)
+    return d2
+
+
+def mirror_upper_numpy(P, n):
+    """Copy the upper triangle of ``P[:n, :n]`` onto the lower one, in place."""
+    B = P[:n, :n]
+    il = np.tril_indices(n, -1)
+    B[il] = B.T[il]
 
 
 def _symmetrize_numpy(P, n):
@@ -365,7 +454,97 @@ def gain_factor_nb(PHt, S, nu):  # pragma: no cover - compiled
 
 
 @_jit
-def fused_update_nb(x, P, N, slots, z, R, off):  # pragma: no cover - compiled
+def sub_outer_upper_nb(P, n, WT):  # pragma: no cover - compiled
+    # the same products in the same order as sub_outer_nb, for j >= i only: half the
+    # memory traffic, which is what bounds this loop
+    m = WT.shape[0]
+    for i in range(n):
+        row = P[i, i:n]
+        L = n - i
+        c = 0
+        while c + 3 < m:
+            a0, a1, a2, a3 = WT[c, i], WT[c + 1, i], WT[c + 2, i], WT[c + 3, i]
+            w0, w1 = WT[c, i:n], WT[c + 1, i:n]
+            w2, w3 = WT[c + 2, i:n], WT[c + 3, i:n]
+            for j in range(L):
+                row[j] -= (a0 * w0[j] + a1 * w1[j]) + (a2 * w2[j] + a3 * w3[j])
+            c += 4
+        while c + 1 < m:
+            a0, a1 = WT[c, i], WT[c + 1, i]
+            w0, w1 = WT[c, i:n], WT[c + 1, i:n]
+            for j in range(L):
+                row[j] -= a0 * w0[j] + a1 * w1[j]
+            c += 2
+        if c < m:
+            a0 = WT[c, i]
+            w0 = WT[c, i:n]
+            for j in range(L):
+                row[j] -= a0 * w0[j]
+    for i in range(1, min(3, n)):      # the robot block stays full
+        for j in range(i):
+            P[i, j] = P[j, i]
+
+@_jit
+def mirror_upper_nb(P, n):  # pragma: no cover - compiled
+    b = 64                             # tiles: the column reads stay in cache
+    for i0 in range(0, n, b):
+        i1 = min(i0 + b, n)
+        for j0 in range(0, i1, b):
+            j1 = min(j0 + b, n)
+            for i in range(i0, i1):
+                for j in range(j0, min(j1, i)):
+                    P[i, j] = P[j, i]
+
+@_jit
+def correct_prep_upper_nb(P, N, slots, Hx, Hm, R):  # pragma: no cover - compiled
+    k = slots.size
+    nc = 3 + 2 * k
+    cols = np.empty(nc, dtype=np.int64)
+    cols[0], cols[1], cols[2] = 0, 1, 2
+    for q in range(k):
+        cols[3 + 2 * q] = 3 + 2 * slots[q]
+        cols[4 + 2 * q] = 4 + 2 * slots[q]
+    # Pc[c, i] = P[i, cols[c]] read from the upper triangle: row cols[c] from the
+    # diagonal on (contiguous), column above it
+    Pc = np.empty((nc, N))
+    for c in range(nc):
+        col = cols[c]
+        for i in range(col):
+            Pc[c, i] = P[i, col]
+        src = P[col]
+        dst = Pc[c]
+        for i in range(col, N):
+            dst[i] = src[i]
+    PHt = np.empty((N, 2 * k))
+    for i in range(N):
+        r0, r1, r2 = Pc[0, i], Pc[1, i], Pc[2, i]
+        for q in range(k):
+            m0, m1 = Pc[3 + 2 * q, i], Pc[4 + 2 * q, i]
+            for a in range(2):
+                PHt[i, 2 * q + a] = (r0 * Hx[q, a, 0] + r1 * Hx[q, a, 1] + r2 * Hx[q, a, 2]
+                                     + m0 * Hm[q, a, 0] + m1 * Hm[q, a, 1])
+    S = np.empty((2 * k, 2 * k))
+    for q in range(k):
+        j = 3 + 2 * slots[q]
+        for a in range(2):
+            for c in range(2 * k):
+                S[2 * q + a, c] = (Hx[q, a, 0] * PHt[0, c] + Hx[q, a, 1] * PHt[1, c]
+                                   + Hx[q, a, 2] * PHt[2, c] + Hm[q, a, 0] * PHt[j, c]
+                                   + Hm[q, a, 1] * PHt[j + 1, c])
+    for a in range(2 * k):
+        for c in range(a):
+            v = 0.5 * (S[a, c] + S[c, a])
+            S[a, c] = v
+            S[c, a] = v
+    for q in range(k):
+        S[2 * q, 2 * q] += R[0, 0]
+        S[2 * q + 1, 2 * q + 1] += R[1, 1]
+        S[2 * q, 2 * q + 1] += R[0, 1]
+        S[2 * q + 1, 2 * q] += R[1, 0]
+    return PHt, S
+
+@_jit
+def _fused_core(x, P, N, slots, z, R, off, upper):  # pragma: no cover - compiled
     c, s = np.cos(x[2]), np.sin(x[2])
     sp = np.empty(5)
     sp[0] = x[0] + c * off[0] - s * off[1]
@@ -385,7 +564,10 @@ def fused_update_nb(x, P, N, slots, z, R, off):  # pragma: no cover - compiled
         s00, s01, s11 = S1[q, 0, 0], S1[q, 0, 1], S1[q, 1, 1]
         d2[q] = (v0 * v0 * s11 - 2.0 * v0 * v1 * s01 + v1 * v1 * s00) / (
             s00 * s11 - s01 * s01)
-    PHt, S = correct_prep_nb(P, N, slots, Hx, Hm, R)
+    if upper:
+        PHt, S = correct_prep_upper_nb(P, N, slots, Hx, Hm, R)
+    else:
+        PHt, S = correct_prep_nb(P, N, slots, Hx, Hm, R)
     WT, y, ok = gain_factor_nb(PHt, S, nu)
     if not ok:
         return d2, False
@@ -396,8 +578,106 @@ def fused_update_nb(x, P, N, slots, z, R, off):  # pragma: no cover - compiled
             acc += WT[i, n] * y[i]
         x[n] += acc
     x[2] = wrap1(x[2])
-    sub_outer_nb(P, N, WT)
+    if upper:
+        sub_outer_upper_nb(P, N, WT)
+    else:
+        sub_outer_nb(P, N, WT)
     return d2, True
+
+@_jit
+def fused_update_nb(x, P, N, slots, z, R, off):  # pragma: no cover - compiled
+    return _fused_core(x, P, N, slots, z, R, off, False)
+
+@_jit
+def fused_update_upper_nb(x, P, N, slots, z, R, off):  # pragma: no cover - compiled
+    return _fused_core(x, P, N, slots, z, R, off, True)
+
+
+def joint_cov_numpy(P, cand, Hx, Hm):
+    """C = H P Hᵀ (2c, 2c) of the predicted measurements of landmarks ``cand`` (c,),
+    ascending, reading the upper triangle of P; Hx (c, 2, 3), Hm (c, 2, 2)."""
+    cols = np.concatenate([[0, 1, 2], (3 + 2 * cand[:, None] + np.arange(2)).ravel()])
+    Psub = P[np.ix_(cols, cols)]
+    Psub = np.triu(Psub) + np.triu(Psub, 1).T       # cols ascending: upper is exact
+    c = cand.size
+    H = np.zeros((2 * c, 3 + 2 * c))
+    H[:, :3] = Hx.reshape(2 * c, 3)
+    q = np.arange(c)
+    H[2 * q[:, None, None] + np.arange(2)[:, None], 3 + 2 * q[:, None, None]
+      + np.arange(2)] = Hm
+    C = H @ Psub @ H.T
+    return 0.5 * (C + C.T)
+
+
+@_jit
+def joint_cov_nb(P, cand, Hx, Hm):  # pragma: no cover - compiled
+    c = cand.size
+    nc = 3 + 2 * c
+    cols = np.empty(nc, dtype=np.int64)
+    cols[0], cols[1], cols[2] = 0, 1, 2
+    for q in range(c):
+        cols[3 + 2 * q] = 3 + 2 * cand[q]
+        cols[4 + 2 * q] = 4 + 2 * cand[q]
+    Ps = np.empty((nc, nc))
+    for a in range(nc):
+        for b in range(a, nc):
+            v = P[cols[a], cols[b]]
+            Ps[a, b] = v
+            Ps[b, a] = v
+    T = np.empty((nc, 2 * c))                   # Psub Hᵀ, five columns per row
+    for r in range(nc):
+        r0, r1, r2 = Ps[r, 0], Ps[r, 1], Ps[r, 2]
+        for q in range(c):
+            m0, m1 = Ps[r, 3 + 2 * q], Ps[r, 4 + 2 * q]
+            for u in range(2):
+                T[r, 2 * q + u] = (r0 * Hx[q, u, 0] + r1 * Hx[q, u, 1] + r2 * Hx[q, u, 2]
+                                   + m0 * Hm[q, u, 0] + m1 * Hm[q, u, 1])
+    C = np.empty((2 * c, 2 * c))
+    for q in range(c):
+        for u in range(2):
+            for b in range(2 * c):
+                C[2 * q + u, b] = (Hx[q, u, 0] * T[0, b] + Hx[q, u, 1] * T[1, b]
+                                   + Hx[q, u, 2] * T[2, b] + Hm[q, u, 0] * T[3 + 2 * q, b]
+                                   + Hm[q, u, 1] * T[4 + 2 * q, b])
+    for a in range(2 * c):
+        for b in range(a):
+            v = 0.5 * (C[a, b] + C[b, a])
+            C[a, b] = v
+            C[b, a] = v
+    return C
+
+
+@_jit
+def nn_assign_nb(d2, gate):  # pragma: no cover - compiled
+    # association.nearest_neighbour, compiled: candidate pairs in row-major order
+    # (as np.nonzero gives them), a stable sort by d², then greedy
+    k, n = d2.shape
+    assign = np.full(k, -1, dtype=np.int64)
+    cnt = 0
+    for i in range(k):
+        for j in range(n):
+            if d2[i, j] < gate:
+                cnt += 1
+    if cnt == 0:
+        return assign
+    vals = np.empty(cnt)
+    ri = np.empty(cnt, dtype=np.int64)
+    ci = np.empty(cnt, dtype=np.int64)
+    c = 0
+    for i in range(k):
+        for j in range(n):
+            v = d2[i, j]
+            if v < gate:
+                vals[c], ri[c], ci[c] = v, i, j
+                c += 1
+    order = np.argsort(vals, kind="mergesort")
+    used = np.zeros(n, dtype=np.bool_)
+    for o in order:
+        i, j = ri[o], ci[o]
+        if assign[i] < 0 and not used[j]:
+            assign[i] = j
+            used[j] = True
+    return assign
 
 
 def gain_factor_w(PHt, S, nu):
@@ -414,6 +694,13 @@ def fused_update_w(x, P, N, slots, z, R, off):
     return d2
 
 
+def fused_update_upper_w(x, P, N, slots, z, R, off):
+    d2, ok = fused_update_upper_nb(x, P, N, slots, z, R, off)
+    if not ok:
+        raise np.linalg.LinAlgError("innovation covariance is not positive definite")
+    return d2
+
+
 BACKEND = "numpy"
 sub_outer = sub_outer_numpy
 symmetrize = _symmetrize_numpy
@@ -422,8 +709,17 @@ mahal_matrix = mahal_matrix_numpy
 correct_prep = correct_prep_numpy
 gain_factor = gain_factor_numpy
 fused_update = fused_update_numpy
+sub_outer_upper = sub_outer_upper_numpy
+correct_prep_upper = correct_prep_upper_numpy
+fused_update_upper = fused_update_upper_numpy
+mirror_upper = mirror_upper_numpy
+nn_assign = None            # None: use association.nearest_neighbour
+joint_cov = joint_cov_numpy
 if _HAVE_NUMBA:
     sub_outer, symmetrize, predict_obs = sub_outer_nb, symmetrize_nb, predict_obs_nb
     mahal_matrix, correct_prep = mahal_matrix_nb, correct_prep_nb
     gain_factor, fused_update = gain_factor_w, fused_update_w
+    sub_outer_upper, correct_prep_upper = sub_outer_upper_nb, correct_prep_upper_nb
+    fused_update_upper, mirror_upper = fused_update_upper_w, mirror_upper_nb
+    nn_assign, joint_cov = nn_assign_nb, joint_cov_nb
     BACKEND = "numba"

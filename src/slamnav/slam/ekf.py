@@ -7,6 +7,9 @@ kept in buffers with spare capacity that double when full.
   while P_rm ← G P_rm is deferred — successive predictions only left-multiply P_rm,
   and their product keeps the form I + u e₃ᵀ (two running sums), applied once when an
   update or an augmentation needs the cross block. A prediction costs O(1).
+* storage: only the upper triangle of P (i ≤ j) and the robot block P[:3, :3] are kept
+  exact between updates; the lower triangle is mirrored on demand (:attr:`EkfSlam.cov`,
+  Joseph form, landmark removal). That halves the memory traffic of the O(N²) update.
 * update (§2.4.1): H touches five columns per observation; P Hᵀ is gathered from those
   columns, S = H P Hᵀ + R, W = P Hᵀ L⁻ᵀ with S = L Lᵀ, then x += W L⁻¹ν and
   P -= W Wᵀ in place (one pass; see :mod:`._kernels`, one compiled call per scan
@@ -110,6 +113,7 @@ class EkfSlam:
         self._next_id = 0
         self._ab = [0.0, 0.0]     # deferred predict Jacobian of P_rm (see predict)
         self._dirty = False
+        self._lower_ok = True     # lower triangle of P mirrors the upper one
         self._scan = 0
         self.t = 0.0
         self.counts = {"predict": 0, "scans": 0, "obs": 0, "matched": 0, "new": 0,
@@ -148,8 +152,9 @@ class EkfSlam:
 
     @property
     def cov(self) -> np.ndarray:
-        """Read-only view of P_a, shape (3 + 2n, 3 + 2n)."""
+        """Read-only view of P_a, shape (3 + 2n, 3 + 2n) (O(N²) after an update)."""
         self._flush()
+        self._mirror()
         v = self._P[:self.dim, :self.dim].view()
         v.flags.writeable = False
         return v
@@ -186,7 +191,7 @@ class EkfSlam:
         covs = np.empty((n, 2, 2))
         covs[:, 0, 0] = self._P[i, i]
         covs[:, 0, 1] = self._P[i, i + 1]
-        covs[:, 1, 0] = self._P[i + 1, i]
+        covs[:, 1, 0] = self._P[i, i + 1]      # upper triangle: see the module notes
         covs[:, 1, 1] = self._P[i + 1, i + 1]
         ids = self._ids[:n].copy()
         if not include_provisional:
@@ -278,10 +283,15 @@ class EkfSlam:
         a, b = self._ab
         P[0, 3:N] += a * P[2, 3:N]
         P[1, 3:N] += b * P[2, 3:N]
-        P[3:N, 0] = P[0, 3:N]
-        P[3:N, 1] = P[1, 3:N]
         self._ab = [0.0, 0.0]
         self._dirty = False
+        self._lower_ok = False      # columns 0, 1 below the robot block: not written
+
+    def _mirror(self):
+        """Make the lower triangle of P equal the upper one again, O(N²)."""
+        if not self._lower_ok:
+            _kernels.mirror_upper(self._P, self.dim)
+            self._lower_ok = True
 
     # ------------------------------------------------------------------ update
     def update(self, t: float, z, ids: Sequence[int] | None = None) -> list[Decision]:
@@ -368,28 +378,33 @@ class EkfSlam:
         zz = z[rows]
         d2 = _kernels.mahal_matrix(np.ascontiguousarray(zz), zp, S)  # (k, n)
         k = len(rows)
+        nn = _kernels.nn_assign or nearest_neighbour     # compiled twin when numba is there
         if self.settings.association == "jcbb" and 1 < k <= self.settings.jcbb_max_obs:
             assign = self._jcbb(zz, zp, d2, Hx, Hm)
             if assign is None:
                 self.counts["jcbb_fallback"] += 1
-                assign = nearest_neighbour(d2, self._gate)
+                assign = nn(d2, self._gate)
         else:
             if self.settings.association == "jcbb" and k > 1:
                 self.counts["jcbb_fallback"] += 1
-            assign = nearest_neighbour(d2, self._gate)
+            assign = nn(d2, self._gate)
         pairs = []
-        dmin = d2.min(axis=1)
-        for r, i in enumerate(rows):
-            i = int(i)
-            a = assign[r]
+        assign = np.asarray(assign, dtype=np.int64)
+        al = assign.tolist()
+        dsel = d2[np.arange(k), np.maximum(assign, 0)].tolist() if k else []
+        dmin = d2.min(axis=1).tolist()
+        gate2, lids = self._gate2, self._ids
+        for r, i in enumerate(rows.tolist()):
+            a = al[r]
             if a >= 0:
-                pairs.append((i, int(a), float(d2[r, a])))
-                decisions[i] = Decision(i, "matched", int(self._ids[a]), float(d2[r, a]))
-            elif dmin[r] > self._gate2:
+                d = dsel[r]
+                pairs.append((i, a, d))
+                decisions[i] = Decision(i, "matched", int(lids[a]), d)
+            elif dmin[r] > gate2:
                 new.append((i, self._take_id()))
-                decisions[i] = Decision(i, "new", None, float(dmin[r]))
+                decisions[i] = Decision(i, "new", None, dmin[r])
             else:
-                decisions[i] = Decision(i, "ambiguous", None, float(dmin[r]))
+                decisions[i] = Decision(i, "ambiguous", None, dmin[r])
         return pairs, new
 
     def _jcbb(self, zz, zp, d2, Hx, Hm):
@@ -398,15 +413,8 @@ class EkfSlam:
         if cand.size == 0:
             return np.full(zz.shape[0], -1)
         # joint covariance of the predicted measurements of the candidates: C = H P Hᵀ
-        cols = np.concatenate([[0, 1, 2], (3 + 2 * cand[:, None] + np.arange(2)).ravel()])
-        Psub = self._P[np.ix_(cols, cols)]
-        c = cand.size
-        H = np.zeros((2 * c, 3 + 2 * c))
-        H[:, :3] = Hx[cand].reshape(2 * c, 3)
-        q = np.arange(c)
-        H[2 * q[:, None, None] + np.arange(2)[:, None], 3 + 2 * q[:, None, None]
-          + np.arange(2)] = Hm[cand]
-        C = H @ Psub @ H.T
+        C = _kernels.joint_cov(self._P, cand, np.ascontiguousarray(Hx[cand]),
+                               np.ascontiguousarray(Hm[cand]))
         return jcbb(zz, zp[cand], C, self.R, d2[:, cand], self._gate,
                     self.settings.gate_prob, cand, self.settings.jcbb_max_nodes)
 
@@ -439,17 +447,19 @@ class EkfSlam:
             N, x, P, R, off = self.dim, self._x, self._P, self.R, self._offset_arr
             if self.settings.update == "sequential":
                 # one at a time, relinearised after each
-                d2 = np.concatenate([_kernels.fused_update(x, P, N, slots[q:q + 1],
-                                                           zs[q:q + 1], R, off)
+                d2 = np.concatenate([_kernels.fused_update_upper(x, P, N, slots[q:q + 1],
+                                                                 zs[q:q + 1], R, off)
                                      for q in range(slots.size)])
             else:
-                d2 = _kernels.fused_update(x, P, N, slots, zs, R, off)
+                d2 = _kernels.fused_update_upper(x, P, N, slots, zs, R, off)
+            self._lower_ok = False
         self.nis.extend(d2.tolist())
         self.nis_t.extend([self.t] * len(pairs))
         return d2
 
     def _correct_batch(self, z, pairs):
         """Stacked update step by step (used for the Joseph form); returns the NIS."""
+        self._mirror()              # the Joseph form works on the full P
         N = self.dim
         P, x = self._P, self._x
         obs = [p[0] for p in pairs]
@@ -541,6 +551,7 @@ class EkfSlam:
         if not drop:
             return 0
         self._flush()
+        self._mirror()
         n = self._n
         keep = np.array([int(self._ids[s]) not in drop for s in range(n)])
         ks = np.flatnonzero(keep)

@@ -1,0 +1,46 @@
+"""Reading a user's text file: one place that turns OS and decoding errors into
+the project's one-line errors (file named)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..errors import InputError
+
+__all__ = ["read_text_file"]
+
+
+def read_text_file(path, error: type[Exception] = InputError) -> str:
+    """The whole file as UTF-8 text.
+
+    Parameters
+    ----------
+    path : str or Path
+    error : type
+        A :class:`~slamnav.errors.SlamnavError` subclass taking ``(msg, path=)``
+        (default :class:`~slamnav.errors.InputError`).
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    error
+        "file not found", or "cannot read: …" (a folder, no permission, not UTF-8),
+        naming the file.
+
+    Examples
+    --------
+    >>> read_text_file("/nonexistent/map.csv")
+    Traceback (most recent call last):
+    ...
+    slamnav.errors.InputError: /nonexistent/map.csv: file not found
+    """
+    path = Path(path)
+    try:
+        return path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise error("file not found", path=str(path)) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise error(f"cannot read: {exc}", path=str(path)) from None
