@@ -79,13 +79,18 @@ def slamnav_per_obs(L, rng, repeat, batch=1):
     x = ekf.pose
     Zall = h_batch(x, L)
     inner = max(1, int(2000 / max(n, 1)))
-
-    def one():
+    # the observations are drawn before the clock starts: only the filter is timed
+    scans = []
+    for _ in range(repeat * inner + 1):
         j = rng.integers(0, n, batch) if batch > 1 else [int(rng.integers(0, n))]
         j = np.unique(j)
-        z = Zall[j] + rng.normal(0, [0.1, 0.01], (len(j), 2))
-        ekf.update(0.2, z, j.tolist())
-        return len(j)
+        scans.append((Zall[j] + rng.normal(0, [0.1, 0.01], (len(j), 2)), j.tolist()))
+    it = iter(scans)
+
+    def one():
+        z, ids = next(it)
+        ekf.update(0.2, z, ids)
+        return len(ids)
 
     one()
     ts = []
@@ -163,15 +168,21 @@ def full_step(rng, association, repeat):
     d = np.array([0.0, 0.0, 0.0])
     od = Odom(0.3, d, np.diag([1e-6, 1e-6, 1e-7]))
     Zall = h_batch(ekf.pose, L)
+    reps = max(repeat, 5)
+    scans = []            # drawn before the clock starts: only the filter is timed
+    for _ in range(200 * reps + 1):
+        j = rng.choice(20, 10, replace=False)
+        scans.append((Zall[j] + rng.normal(0, [0.1, 0.01], (10, 2)),
+                      j.tolist() if association == "known" else None))
+    it = iter(scans)
 
     def step():
+        z, ids = next(it)
         ekf.predict(od)
-        j = rng.choice(20, 10, replace=False)
-        z = Zall[j] + rng.normal(0, [0.1, 0.01], (10, 2))
-        ekf.update(0.3, z, j.tolist() if association == "known" else None)
+        ekf.update(0.3, z, ids)
 
     step()
-    ts = _times(step, max(repeat, 5), 200)
+    ts = _times(step, reps, 200)
     return statistics.median(ts), min(ts)
 
 

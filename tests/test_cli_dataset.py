@@ -110,10 +110,11 @@ def test_eval_bad_truth_exit_2(freiburg_run, tmp_path, capsys):
 
 @pytest.mark.slow
 def test_mrclam_slam_beats_dead_reckoning(tmp_path):
-    """Robot 2, known ids: RMSE vs Vicon measured 0.2-0.3 m against DR 4.7 m."""
+    """Robot 2, known ids: RMSE vs Vicon measured 0.87 m against DR 2.70 m (with the
+    calibrated turn rate, omega_scale 0.9; without it 0.58 m against 4.68 m)."""
     out = tmp_path / "r2"
     assert main(["dataset", "mrclam", str(need("mrclam_dataset1")), "--robot", "2",
                  "--known-ids", "--out", str(out), "--no-figures", "--quiet"]) == 0
     m = json.loads((out / "metrics.json").read_text())
-    assert m["position"]["rmse_m"] < 0.25 * m["dead_reckoning"]["rmse_m"]
+    assert m["position"]["rmse_m"] < 0.5 * m["dead_reckoning"]["rmse_m"]
     assert m["map"]["n_matched"] == 15

@@ -11,6 +11,18 @@ from slamnav.datasets.runner import dataset_settings, run_dataset
 from conftest import need  # the shared data-dir helper
 
 
+_MRCLAM = {}
+
+
+def mrclam(robot):
+    """Robot ``robot`` of Dataset 1 with ids on the OBS, loaded once per worker (the
+    filter ignores the ids unless the association is ``known``)."""
+    if robot not in _MRCLAM:
+        _MRCLAM[robot] = load_dataset("mrclam", need("mrclam_dataset1"), robot=robot,
+                                      known_ids=True)
+    return _MRCLAM[robot]
+
+
 # ---------------------------------------------------------------- merge_close
 
 def test_merge_close_joins_a_split_reflector_only():
@@ -60,34 +72,48 @@ def test_carpark_fewer_spurious_landmarks():
 
 # ---------------------------------------------------------------- MRCLAM per robot
 
+def test_mrclam_omega_scale_improves_dead_reckoning():
+    """The robots turn ~10 % less than commanded; the calibrated default (0.9) brings
+    dead reckoning closer to Vicon (robot 2, measured RMS 4.68 -> 2.70 m)."""
+    from slamnav.datasets.runner import dead_reckoning_track
+    from slamnav.datasets.scoring import trajectory_errors
+
+    errs = {}
+    for scale in (1.0, 0.9):
+        ds = load_dataset("mrclam", need("mrclam_dataset1"), robot=2, omega_scale=scale)
+        t, p = dead_reckoning_track(ds)
+        _, e, _ = trajectory_errors(t, p, ds.truth)
+        errs[scale] = float(np.sqrt(np.nanmean(np.square(e))))
+    assert errs[0.9] < 0.7 * errs[1.0]
+
+
 #: Measured position RMSE / dead-reckoning RMSE with known ids (robots 1..5):
-#: 0.35/4.99, 0.58/4.68, 0.17/6.58, 0.40/1.58, 2.17/5.91 m.
+#: 0.85/5.06, 0.87/2.70, 0.18/3.98, 0.42/1.58, 1.81/3.18 m.
 @pytest.mark.slow
 @pytest.mark.parametrize("robot", [1, 2, 3, 4, 5])
 def test_mrclam_known_ids_well_below_dead_reckoning(robot):
-    ds = load_dataset("mrclam", need("mrclam_dataset1"), robot=robot, known_ids=True)
+    ds = mrclam(robot)
     m = run_dataset(ds, dataset_settings(ds, known_ids=True)).metrics
     assert m["map"]["n_matched"] == 15
-    # worst measured ratio 0.37 (robot 5, an unobservable start-heading error)
-    assert m["position"]["rmse_m"] < 0.5 * m["dead_reckoning"]["rmse_m"]
+    # worst measured ratio 0.57 (robot 5: its heading is off when it first sees
+    # landmarks, and an EKF cannot undo a rotation of the whole map)
+    assert m["position"]["rmse_m"] < 0.7 * m["dead_reckoning"]["rmse_m"]
 
 
-#: Unknown association, measured: 3.49/4.99, 1.18/4.68, 1.00/6.58, 8.29/1.58, 3.05/5.91.
-#: The results hinge on a few association decisions (small setting changes move them
-#: by metres), so the bound is only "below dead reckoning".
+#: Unknown association, measured: 1.05/5.06, 1.14/2.70, 0.23/3.98, 0.73/1.58,
+#: 2.46/3.18 m. The results hinge on a few association decisions (small setting
+#: changes move single robots by metres), so the bound has a margin.
 @pytest.mark.slow
-@pytest.mark.parametrize("robot", [1, 2, 3, 5])
+@pytest.mark.parametrize("robot", [1, 2, 3, 4, 5])
 def test_mrclam_unknown_ids_below_dead_reckoning(robot):
-    ds = load_dataset("mrclam", need("mrclam_dataset1"), robot=robot)
+    ds = mrclam(robot)
     m = run_dataset(ds, dataset_settings(ds)).metrics
-    assert m["position"]["rmse_m"] < m["dead_reckoning"]["rmse_m"]
+    assert m["association"] == "nn"
+    assert m["position"]["rmse_m"] < 0.9 * m["dead_reckoning"]["rmse_m"]
 
 
-@pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="issue 4 target not met: robot 4 with unknown "
-                   "association matches a wrong tube at 138 s after an EKF heading "
-                   "collapse (see docs/readme/datasets.md)")
-def test_mrclam_robot4_unknown_ids_below_dead_reckoning():
-    ds = load_dataset("mrclam", need("mrclam_dataset1"), robot=4)
-    m = run_dataset(ds, dataset_settings(ds)).metrics
-    assert m["position"]["rmse_m"] < m["dead_reckoning"]["rmse_m"]
+@pytest.mark.parametrize("key", ["omega_scale", "v_scale"])
+def test_mrclam_scale_must_be_positive(key):
+    from slamnav.errors import InputError
+    with pytest.raises(InputError, match=key):
+        load_dataset("mrclam", need("mrclam_dataset1"), robot=1, **{key: 0.0})

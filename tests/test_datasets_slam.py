@@ -36,7 +36,7 @@ def test_victoria_park_first_200s_gps_error():
 def test_car_park_beacons_mapped():
     """Unknown association on beacons extracted from the raw scans.
 
-    Measured: RMS 1.50 m vs GPS (DR 2.13 m, DR final 7.3 m, SLAM final 4.6 m); 13 of
+    Measured: RMS 1.33 m vs GPS (DR 2.13 m, DR final 7.3 m, SLAM final 3.1 m); 13 of
     15 surveyed beacons matched within 1.5 m. Bounds leave room for tuning changes.
     """
     ds = load_dataset("car-park", need("acfr_carpark"))

@@ -130,7 +130,7 @@ def test_compiled_nearest_neighbour_matches_reference_with_ties():
 def _numpy_kernels(monkeypatch):
     for name in ("sub_outer", "predict_obs", "mahal_matrix", "correct_prep", "gain_factor",
                  "fused_update", "sub_outer_upper", "correct_prep_upper", "joint_cov",
-                 "fused_update_upper", "mirror_upper"):
+                 "fused_update_upper", "mirror_upper", "flush_cross", "gate_all"):
         monkeypatch.setattr(_kernels, name, getattr(_kernels, name + "_numpy"))
     monkeypatch.setattr(_kernels, "symmetrize", _kernels._symmetrize_numpy)
     monkeypatch.setattr(_kernels, "nn_assign", None)

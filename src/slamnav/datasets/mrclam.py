@@ -178,6 +178,9 @@ def load(path, *, robot: int = 1, known_ids: bool = False, **options) -> Dataset
                              key=k)
         if v is not None:
             opts[k] = float(v)
+    for k in ("v_scale", "omega_scale"):
+        if not opts[k] > 0:
+            raise InputError(f"must be > 0 (got {opts[k]!r})", key=k)
     folder = need_folder(path)
     robots = robots_in(folder)
     if not robots:

@@ -34,7 +34,8 @@ __all__ = ["sub_outer", "sub_outer_numpy", "symmetrize", "predict_obs", "predict
            "sensor_params", "sub_outer_upper", "sub_outer_upper_numpy",
            "correct_prep_upper", "correct_prep_upper_numpy", "fused_update_upper",
            "fused_update_upper_numpy", "mirror_upper", "mirror_upper_numpy",
-           "nn_assign", "joint_cov", "joint_cov_numpy", "BACKEND"]
+           "nn_assign", "joint_cov", "joint_cov_numpy",
+           "flush_cross", "flush_cross_numpy", "gate_all", "gate_all_numpy", "BACKEND"]
 
 
 def sub_outer_numpy(P, n, WT):
@@ -275,6 +276,20 @@ def mirror_upper_numpy(P, n):
     B = P[:n, :n]
     il = np.tril_indices(n, -1)
     B[il] = B.T[il]
+
+
+def flush_cross_numpy(P, N, a, b):
+    """Rows 0, 1 of the cross block: P[0, 3:N] += a P[2, 3:N], P[1, 3:N] += b P[2, 3:N]
+    (the deferred prediction Jacobian, upper triangle only)."""
+    P[0, 3:N] += a * P[2, 3:N]
+    P[1, 3:N] += b * P[2, 3:N]
+
+
+def gate_all_numpy(x, P, n, R, off, z):
+    """Predicted z, S, H_x, H_m of all n landmarks and the (k, n) Mahalanobis matrix
+    of observations ``z`` (k, 2) against them, in one call."""
+    zp, S, Hx, Hm = predict_obs_numpy(x, P, np.arange(n), R, sensor_params(x, off))
+    return zp, S, Hx, Hm, mahal_matrix_numpy(z, zp, S)
 
 
 def _symmetrize_numpy(P, n):
@@ -648,6 +663,27 @@ def joint_cov_nb(P, cand, Hx, Hm):  # pragma: no cover - compiled
 
 
 @_jit
+def flush_cross_nb(P, N, a, b):  # pragma: no cover - compiled
+    for j in range(3, N):
+        p2 = P[2, j]
+        P[0, j] += a * p2
+        P[1, j] += b * p2
+
+
+@_jit
+def gate_all_nb(x, P, n, R, off, z):  # pragma: no cover - compiled
+    c, s = np.cos(x[2]), np.sin(x[2])
+    sp = np.empty(5)
+    sp[0] = x[0] + c * off[0] - s * off[1]
+    sp[1] = x[1] + s * off[0] + c * off[1]
+    sp[2] = x[2] + off[2]
+    sp[3] = -s * off[0] - c * off[1]
+    sp[4] = c * off[0] - s * off[1]
+    zp, S, Hx, Hm = predict_obs_nb(x, P, np.arange(n), R, sp)
+    return zp, S, Hx, Hm, mahal_matrix_nb(z, zp, S)
+
+
+@_jit
 def nn_assign_nb(d2, gate):  # pragma: no cover - compiled
     # association.nearest_neighbour, compiled: candidate pairs in row-major order
     # (as np.nonzero gives them), a stable sort by d², then greedy
@@ -715,11 +751,14 @@ fused_update_upper = fused_update_upper_numpy
 mirror_upper = mirror_upper_numpy
 nn_assign = None            # None: use association.nearest_neighbour
 joint_cov = joint_cov_numpy
+flush_cross = flush_cross_numpy
+gate_all = gate_all_numpy
 if _HAVE_NUMBA:
     sub_outer, symmetrize, predict_obs = sub_outer_nb, symmetrize_nb, predict_obs_nb
     mahal_matrix, correct_prep = mahal_matrix_nb, correct_prep_nb
     gain_factor, fused_update = gain_factor_w, fused_update_w
     sub_outer_upper, correct_prep_upper = sub_outer_upper_nb, correct_prep_upper_nb
     fused_update_upper, mirror_upper = fused_update_upper_w, mirror_upper_nb
-    nn_assign, joint_cov = nn_assign_nb, joint_cov_nb
+    nn_assign, joint_cov, flush_cross = nn_assign_nb, joint_cov_nb, flush_cross_nb
+    gate_all = gate_all_nb
     BACKEND = "numba"

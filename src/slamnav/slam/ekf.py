@@ -66,6 +66,21 @@ class Decision:
     d2: float
 
 
+_new = object.__new__
+_set_index, _set_kind = Decision.index.__set__, Decision.kind.__set__
+_set_lid, _set_d2 = Decision.landmark_id.__set__, Decision.d2.__set__
+
+
+def _decision(index, kind, landmark_id, d2):
+    """``Decision(...)`` without the frozen dataclass's __init__ (hot path, ~2× faster)."""
+    o = _new(Decision)
+    _set_index(o, index)
+    _set_kind(o, kind)
+    _set_lid(o, landmark_id)
+    _set_d2(o, d2)
+    return o
+
+
 class EkfSlam:
     """Incremental EKF-SLAM.
 
@@ -278,11 +293,8 @@ class EkfSlam:
         """Apply the deferred predict Jacobians to the cross block P_rm, O(n)."""
         if not self._dirty:
             return
-        N = self.dim
-        P = self._P
         a, b = self._ab
-        P[0, 3:N] += a * P[2, 3:N]
-        P[1, 3:N] += b * P[2, 3:N]
+        _kernels.flush_cross(self._P, self.dim, a, b)
         self._ab = [0.0, 0.0]
         self._dirty = False
         self._lower_ok = False      # columns 0, 1 below the robot block: not written
@@ -321,7 +333,7 @@ class EkfSlam:
         ok = z[:, 0] >= self.settings.min_range_m
         if not ok.all():
             for i in np.flatnonzero(~ok):
-                decisions[i] = Decision(int(i), "dropped", None, math.inf)
+                decisions[i] = _decision(int(i), "dropped", None, math.inf)
         self._flush()
         known = self.settings.association == "known"
         if known:
@@ -334,12 +346,13 @@ class EkfSlam:
         if pairs:
             d2 = self._correct(z, pairs)
             if known:
-                pairs = [(i, slot, float(d)) for (i, slot, _), d in zip(pairs, d2)]
+                lids = self._ids
+                pairs = [(i, slot, d) for (i, slot, _), d in zip(pairs, d2.tolist())]
                 for i, slot, d in pairs:
-                    decisions[i] = Decision(i, "matched", int(self._ids[slot]), d)
+                    decisions[i] = _decision(i, "matched", int(lids[slot]), d)
         for i, lid in new:
             self._augment(z[i], lid)
-            decisions[i] = Decision(int(i), "new", int(lid), decisions[i].d2
+            decisions[i] = _decision(int(i), "new", int(lid), decisions[i].d2
                                     if decisions[i] is not None else math.inf)
         self._manage(pairs, t)
         self._scan += 1
@@ -356,7 +369,7 @@ class EkfSlam:
             if not ok[i]:
                 continue
             if lid is None or int(lid) < 0 or int(lid) in used:
-                decisions[i] = Decision(i, "dropped", None, math.inf)
+                decisions[i] = _decision(i, "dropped", None, math.inf)
                 continue
             lid = int(lid)
             used.add(lid)
@@ -374,9 +387,9 @@ class EkfSlam:
             for i in rows:
                 new.append((int(i), self._take_id()))
             return [], new
-        zp, S, Hx, Hm = self._predict_obs(None)
-        zz = z[rows]
-        d2 = _kernels.mahal_matrix(np.ascontiguousarray(zz), zp, S)  # (k, n)
+        zz = np.ascontiguousarray(z[rows])
+        zp, S, Hx, Hm, d2 = _kernels.gate_all(self._x, self._P, self._n, self.R,
+                                              self._offset_arr, zz)      # d2: (k, n)
         k = len(rows)
         nn = _kernels.nn_assign or nearest_neighbour     # compiled twin when numba is there
         if self.settings.association == "jcbb" and 1 < k <= self.settings.jcbb_max_obs:
@@ -399,12 +412,12 @@ class EkfSlam:
             if a >= 0:
                 d = dsel[r]
                 pairs.append((i, a, d))
-                decisions[i] = Decision(i, "matched", int(lids[a]), d)
+                decisions[i] = _decision(i, "matched", int(lids[a]), d)
             elif dmin[r] > gate2:
                 new.append((i, self._take_id()))
-                decisions[i] = Decision(i, "new", None, dmin[r])
+                decisions[i] = _decision(i, "new", None, dmin[r])
             else:
-                decisions[i] = Decision(i, "ambiguous", None, dmin[r])
+                decisions[i] = _decision(i, "ambiguous", None, dmin[r])
         return pairs, new
 
     def _jcbb(self, zz, zp, d2, Hx, Hm):
@@ -437,12 +450,13 @@ class EkfSlam:
 
     def _correct(self, z, pairs):
         """Fuse the (obs, slot, d²) pairs; returns their individual NIS before fusing."""
+        slots = np.fromiter((p[1] for p in pairs), dtype=np.int64, count=len(pairs))
+        self._seen[slots] += 1      # sightings; a slot at most once per scan
         if self.settings.joseph:
             groups = [[p] for p in pairs] if self.settings.update == "sequential" else [pairs]
             d2 = np.concatenate([self._correct_batch(z, g) for g in groups])
         else:
             obs = [p[0] for p in pairs]
-            slots = np.fromiter((p[1] for p in pairs), dtype=np.int64, count=len(pairs))
             zs = np.ascontiguousarray(z[obs])
             N, x, P, R, off = self.dim, self._x, self._P, self.R, self._offset_arr
             if self.settings.update == "sequential":
@@ -529,8 +543,6 @@ class EkfSlam:
 
     # ------------------------------------------------------------------ management
     def _manage(self, pairs, t):
-        for _, slot, _ in pairs:
-            self._seen[slot] += 1
         k = self.settings.confirm_after
         if k <= 0 or self._n == 0:
             return
