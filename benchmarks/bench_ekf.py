@@ -217,11 +217,19 @@ def main(argv=None):
            f"{'np P-=KPHt':>11} {'dense':>9} "
            f"{'RTB Joseph':>11} {'RTB plain':>10} {'x tmp':>7} {'x Joseph':>9} {'x plain':>8}")
     print(hdr)
+    # slamnav first for every n, the peers after: OpenBLAS threads keep spinning for a
+    # while after a BLAS call and would take the core slamnav's second downdate thread uses
+    mine = {}
     for n in a.sizes:
         L = landmarks(rng, n)
         t1, t1min, ekf = slamnav_per_obs(L, rng, a.repeat)
         t10, _, _ = slamnav_per_obs(L, rng, a.repeat, batch=10)
+        mine[n] = (L, t1, t1min, t10, ekf)
+    steps = {assoc: full_step(rng, assoc, a.repeat) for assoc in ("known", "nn", "jcbb")}
+    for n in a.sizes:
+        L, t1, t1min, t10, ekf = mine.pop(n)
         var = numpy_variants(ekf, rng, a.repeat, dense_max_n=1000)
+        del ekf
         rj = rp = None
         if have_rtb:
             if n <= 1000:
@@ -245,7 +253,7 @@ def main(argv=None):
     print("full step at n = 20 (predict + update with 10 observations), ms per step "
           "(median, min):")
     for assoc in ("known", "nn", "jcbb"):
-        med, lo = full_step(rng, assoc, a.repeat)
+        med, lo = steps[assoc]
         print(f"  {assoc:>5}: {med * 1e3:.3f}  {lo * 1e3:.3f}")
     if have_rtb:
         L = landmarks(rng, 20)

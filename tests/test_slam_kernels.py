@@ -203,3 +203,21 @@ def test_joint_cov_is_dense_HPHt_from_upper_triangle(impl):
     fn = _kernels.joint_cov_numpy if impl == "numpy" else _kernels.joint_cov_nb
     C = fn(_poison_lower(ekf._P, N), cand, Hx, Hm)
     assert np.allclose(C, ref, rtol=0, atol=1e-13) and np.array_equal(C, C.T)
+
+
+@needs_nb
+def test_two_thread_downdate_is_bit_for_bit_the_single_thread_one(monkeypatch):
+    rng = np.random.default_rng(10)
+    ekf = _filter(rng, n=40)
+    N, slots = ekf.dim, np.array([3, 17, 30])
+    z = _obs(ekf, rng, slots)
+    xa, Pa = ekf._x.copy(), ekf._P.copy()
+    da, ok = _kernels.fused_update_upper_nb(xa, Pa, N, slots, z, ekf.R, ekf._offset_arr)
+    assert ok
+    monkeypatch.setattr(_kernels, "THREAD_MIN_DIM", 10)
+    monkeypatch.setattr(_kernels, "_THREADS", 2)
+    xb, Pb = ekf._x.copy(), ekf._P.copy()
+    db = _kernels.fused_update_upper_w(xb, Pb, N, slots, z, ekf.R, ekf._offset_arr)
+    assert _kernels._pool is not None                     # the threaded path ran
+    assert np.array_equal(da, db) and np.array_equal(xa, xb) and np.array_equal(Pa, Pb)
+    assert not np.array_equal(Pa, ekf._P)

@@ -469,11 +469,12 @@ def gain_factor_nb(PHt, S, nu):  # pragma: no cover - compiled
 
 
 @_jit
-def sub_outer_upper_nb(P, n, WT):  # pragma: no cover - compiled
-    # the same products in the same order as sub_outer_nb, for j >= i only: half the
-    # memory traffic, which is what bounds this loop
+def sub_outer_upper_rows_nb(P, n, WT, r0, r1):  # pragma: no cover - compiled
+    # rows r0..r1-1 of the upper-triangle downdate; the same products in the same
+    # order as sub_outer_nb, for j >= i only: half the memory traffic, which is what
+    # bounds this loop
     m = WT.shape[0]
-    for i in range(n):
+    for i in range(r0, r1):
         row = P[i, i:n]
         L = n - i
         c = 0
@@ -495,9 +496,17 @@ def sub_outer_upper_nb(P, n, WT):  # pragma: no cover - compiled
             w0 = WT[c, i:n]
             for j in range(L):
                 row[j] -= a0 * w0[j]
+
+@_jit
+def mirror3_nb(P, n):  # pragma: no cover - compiled
     for i in range(1, min(3, n)):      # the robot block stays full
         for j in range(i):
             P[i, j] = P[j, i]
+
+@_jit
+def sub_outer_upper_nb(P, n, WT):  # pragma: no cover - compiled
+    sub_outer_upper_rows_nb(P, n, WT, 0, n)
+    mirror3_nb(P, n)
 
 @_jit
 def mirror_upper_nb(P, n):  # pragma: no cover - compiled
@@ -522,14 +531,21 @@ def correct_prep_upper_nb(P, N, slots, Hx, Hm, R):  # pragma: no cover - compile
     # Pc[c, i] = P[i, cols[c]] read from the upper triangle: row cols[c] from the
     # diagonal on (contiguous), column above it
     Pc = np.empty((nc, N))
-    for c in range(nc):
-        col = cols[c]
-        for i in range(col):
-            Pc[c, i] = P[i, col]
-        src = P[col]
-        dst = Pc[c]
-        for i in range(col, N):
-            dst[i] = src[i]
+    for c in range(3):
+        for i in range(c):
+            Pc[c, i] = P[i, c]
+        for i in range(c, N):
+            Pc[c, i] = P[c, i]
+    for q in range(k):
+        a, b, j = 3 + 2 * q, 4 + 2 * q, cols[3 + 2 * q]
+        for i in range(j):      # both columns of a landmark share the strided rows
+            Pc[a, i] = P[i, j]
+            Pc[b, i] = P[i, j + 1]
+        Pc[a, j] = P[j, j]
+        Pc[b, j] = P[j, j + 1]
+        for i in range(j + 1, N):
+            Pc[a, i] = P[j, i]
+            Pc[b, i] = P[j + 1, i]
     PHt = np.empty((N, 2 * k))
     for i in range(N):
         r0, r1, r2 = Pc[0, i], Pc[1, i], Pc[2, i]
@@ -559,7 +575,7 @@ def correct_prep_upper_nb(P, N, slots, Hx, Hm, R):  # pragma: no cover - compile
     return PHt, S
 
 @_jit
-def _fused_core(x, P, N, slots, z, R, off, upper):  # pragma: no cover - compiled
+def _fused_core(x, P, N, slots, z, R, off, upper, down=True):  # pragma: no cover - compiled
     c, s = np.cos(x[2]), np.sin(x[2])
     sp = np.empty(5)
     sp[0] = x[0] + c * off[0] - s * off[1]
@@ -585,7 +601,7 @@ def _fused_core(x, P, N, slots, z, R, off, upper):  # pragma: no cover - compile
         PHt, S = correct_prep_nb(P, N, slots, Hx, Hm, R)
     WT, y, ok = gain_factor_nb(PHt, S, nu)
     if not ok:
-        return d2, False
+        return d2, WT, False
     m = 2 * k
     for n in range(N):
         acc = 0.0
@@ -593,19 +609,28 @@ def _fused_core(x, P, N, slots, z, R, off, upper):  # pragma: no cover - compile
             acc += WT[i, n] * y[i]
         x[n] += acc
     x[2] = wrap1(x[2])
+    if not down:
+        return d2, WT, True
     if upper:
         sub_outer_upper_nb(P, N, WT)
     else:
         sub_outer_nb(P, N, WT)
-    return d2, True
+    return d2, WT, True
 
 @_jit
 def fused_update_nb(x, P, N, slots, z, R, off):  # pragma: no cover - compiled
-    return _fused_core(x, P, N, slots, z, R, off, False)
+    d2, _, ok = _fused_core(x, P, N, slots, z, R, off, False, True)
+    return d2, ok
 
 @_jit
 def fused_update_upper_nb(x, P, N, slots, z, R, off):  # pragma: no cover - compiled
-    return _fused_core(x, P, N, slots, z, R, off, True)
+    d2, _, ok = _fused_core(x, P, N, slots, z, R, off, True, True)
+    return d2, ok
+
+@_jit
+def fused_gain_upper_nb(x, P, N, slots, z, R, off):  # pragma: no cover - compiled
+    # everything but the downdate; returns WT for a threaded one
+    return _fused_core(x, P, N, slots, z, R, off, True, False)
 
 
 def joint_cov_numpy(P, cand, Hx, Hm):
@@ -730,8 +755,52 @@ def fused_update_w(x, P, N, slots, z, R, off):
     return d2
 
 
+def _cpu_count():
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+# two threads for the downdate from this state dimension on: the copy is bound by one
+# core's memory bandwidth (n = 1,000 on the 2-core project machine: 2.15 ms with one
+# thread, 1.36 ms with two, when the other core was free); below it the hand-off costs
+# more than it saves. SLAMNAV_THREADS=1 turns it off. Rows are split, never entries, so
+# every number is the same with one or two threads.
+THREAD_MIN_DIM = 1200
+def _threads():
+    v = os.environ.get("SLAMNAV_THREADS", "").strip()
+    try:
+        return max(1, min(2, int(v))) if v else min(2, _cpu_count())
+    except ValueError:      # a bad value must not break the import: one thread
+        return 1
+
+
+_THREADS = _threads()
+_pool = None
+
+
+def _downdate_two_threads(P, N, WT):
+    global _pool
+    if _pool is None:
+        from concurrent.futures import ThreadPoolExecutor
+        _pool = ThreadPoolExecutor(1, thread_name_prefix="slamnav-downdate")
+    split = int(N * (1.0 - 0.5 ** 0.5))      # equal upper-triangle areas
+    fut = _pool.submit(sub_outer_upper_rows_nb, P, N, WT, split, N)
+    try:
+        sub_outer_upper_rows_nb(P, N, WT, 0, split)
+    finally:
+        fut.result()
+    mirror3_nb(P, N)
+
+
 def fused_update_upper_w(x, P, N, slots, z, R, off):
-    d2, ok = fused_update_upper_nb(x, P, N, slots, z, R, off)
+    if N >= THREAD_MIN_DIM and _THREADS > 1:
+        d2, WT, ok = fused_gain_upper_nb(x, P, N, slots, z, R, off)
+        if ok:
+            _downdate_two_threads(P, N, WT)
+    else:
+        d2, ok = fused_update_upper_nb(x, P, N, slots, z, R, off)
     if not ok:
         raise np.linalg.LinAlgError("innovation covariance is not positive definite")
     return d2
