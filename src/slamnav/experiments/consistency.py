@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Iterable, Sequence
 
 import numpy as np
-from scipy.stats import chi2
+from ..stats import chi2_ppf
 
 #: series names written by the runners: (time key, value key, dof)
 SERIES = {
@@ -57,8 +57,8 @@ def chi2_band(dof: int, n: int | np.ndarray, prob: float = 0.95
     a = (1.0 - prob) / 2.0
     with np.errstate(invalid="ignore", divide="ignore"):
         safe = np.where(n >= 1, n, np.nan)
-        lo = chi2.ppf(a, dof * safe) / safe
-        hi = chi2.ppf(1.0 - a, dof * safe) / safe
+        lo = chi2_ppf(a, dof * safe) / safe
+        hi = chi2_ppf(1.0 - a, dof * safe) / safe
     return lo, hi
 
 

@@ -33,7 +33,7 @@ _THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
 
 
 #: modules a local worker imports when it starts, so a run's wall time is the run's
-PRELOAD = ("slamnav.simulation", "slamnav.slam", "slamnav.metrics", "scipy.stats")
+PRELOAD = ("slamnav.simulation", "slamnav.slam", "slamnav.metrics")
 
 
 def limit_threads(preload: tuple = ()) -> None:

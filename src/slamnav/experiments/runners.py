@@ -241,7 +241,7 @@ def slam_metrics(run, truth_t, truth_poses, world, obs_true_ids, known: bool,
         The filter was given the true ids.
     collided : bool
     """
-    from scipy.stats import chi2
+    from ..stats import chi2_ppf
 
     from ..metrics import evaluate_slam, map_nees
     true_pts = np.asarray(world.landmarks, float).reshape(-1, 2)
@@ -266,7 +266,7 @@ def slam_metrics(run, truth_t, truth_poses, world, obs_true_ids, known: bool,
     final_nees = float(nees[-1]) if len(nees) else None
     c = run.counts
     metrics = {
-        "success": None if final_nees is None else bool(final_nees <= chi2.ppf(0.99, 3)),
+        "success": None if final_nees is None else bool(final_nees <= chi2_ppf(0.99, 3)),
         "final_pos_err_m": ev.get("final_position_error_m"),
         "ate_rmse_m": ev.get("ate_rmse_m"),
         "max_pos_err_m": ev.get("max_position_error_m"),

@@ -98,9 +98,9 @@ def nis(nu, S, angle_index: int | None = 1):
 
 def chi2_interval(dof: int, prob: float = 0.95):
     """Two-sided interval of χ²(dof) holding ``prob`` of the mass: (lo, hi)."""
-    from scipy.stats import chi2
+    from ..stats import chi2_ppf
     a = (1.0 - prob) / 2.0
-    return float(chi2.ppf(a, dof)), float(chi2.ppf(1.0 - a, dof))
+    return chi2_ppf(a, dof), chi2_ppf(1.0 - a, dof)
 
 
 def chi2_band(dof: int, n_runs: int = 1, prob: float = 0.95):

@@ -108,7 +108,7 @@ def map_building_run(spec: MapRun, out_dir=None, figures: bool = True) -> dict:
     dict
         One table row (:data:`TABLE_COLUMNS`).
     """
-    from scipy.stats import chi2
+    from ..stats import chi2_ppf
 
     from ..config.scenario import load_scenario
     from ..experiments.runners import slam_metrics
@@ -127,7 +127,7 @@ def map_building_run(spec: MapRun, out_dir=None, figures: bool = True) -> dict:
                        collided=sim.collided)
     m = out.metrics
     nees = np.asarray(out.series.get("nees", np.zeros(0)), float)
-    lo, hi = chi2.ppf(0.025, 3), chi2.ppf(0.975, 3)
+    lo, hi = chi2_ppf(0.025, 3), chi2_ppf(0.975, 3)
     in_band = float(np.mean((nees >= lo) & (nees <= hi))) if nees.size else None
     row = {"table": spec.table, "figures": "–".join((spec.figures[0], spec.figures[2])),
            "scenario": spec.scenario, "seed": spec.seed,

@@ -32,8 +32,8 @@ def chi2_quantile(prob: float, dof: int) -> float:
     (9.2103, 9.4877)
     """
     if dof % 2:
-        from scipy.stats import chi2
-        return float(chi2.ppf(prob, dof))
+        from ..stats import chi2_ppf
+        return chi2_ppf(prob, dof)
     m = dof // 2
 
     def cdf(x):
