@@ -309,7 +309,7 @@ def write_fast_log(path: Path, t: np.ndarray, scan_every=8, per_scan=7, seed=1):
 @pytest.mark.slow
 def test_long_run_page_size_is_bounded(tmp_path):
     """60,000 poses, 300 landmarks, 600 map snapshots, 52,500 observations, field and plan
-    grids: the page stays a few MB (printed with -s: the number in docs/readme/viewer.md)."""
+    grids: the page stays a few MB (printed with -s: the number in the README, "Interactive viewer")."""
     d = make_result_dir(tmp_path / "long", n_poses=60_000, n_landmarks=300, snapshots=600,
                         log=False, paths=False)
     n_obs = write_fast_log(d / "log.txt", read_poses(d / "poses.csv")[0])
