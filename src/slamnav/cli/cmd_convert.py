@@ -19,7 +19,7 @@ from ..datasets.options import DATASET_NAMES, loader_options
 @click.option("--no-truth", is_flag=True, help="Leave out TRUTH and LANDMARK records.")
 @click.option("--loader", "loader_", multiple=True, metavar="KEY=VALUE",
               help="Loader option (odometry noise, extraction), e.g. --loader "
-              "sigma_steer_rad=0.1; see the README, "Real datasets" (repeatable).")
+              "sigma_steer_rad=0.1; see the README's Real datasets section (repeatable).")
 @click.option("--strict", is_flag=True, help="Freiburg: stop at the first bad line "
               "instead of dropping it.")
 @click.option("--max-range", type=float, default=None,
