@@ -1,7 +1,8 @@
 """Benchmark: a sweep of N runs of a small scenario on 1 worker vs 2 (target >= 1.8x).
 
 No Python peer runs Monte Carlo sweeps at all, so the comparison is the same sweep on
-one worker (in this process) against a local pool of two, and optionally a Dask
+one worker (in this process), and a pool of one worker process, against a local pool
+of two, and optionally a Dask
 LocalCluster of two single-threaded workers, measured in the same run. Each engine
 starts from an empty directory (nothing to resume) and must give the same runs.csv.
 
@@ -52,6 +53,11 @@ def main(argv=None) -> int:
         load0 = os.getloadavg()[0]
         t1, c1, csv1 = _time_sweep(plan, Path(tmp) / "w1", workers=1)
         rows.append(("local, 1 worker (in process)", t1, c1, True))
+        # one worker PROCESS: pays the same start-up as each worker of the pool of two,
+        # so the ratio between these two rows is the parallel scaling alone
+        from slamnav.experiments.engines import PoolEngine
+        tp1, cp1, csvp1 = _time_sweep(plan, Path(tmp) / "p1", engine=PoolEngine(1))
+        rows.append(("local pool, 1 worker process", tp1, cp1, csvp1 == csv1))
         t2, c2, csv2 = _time_sweep(plan, Path(tmp) / "w2", workers=2)
         rows.append(("local pool, 2 workers", t2, c2, csv2 == csv1))
         if args.dask:
@@ -75,10 +81,11 @@ def main(argv=None) -> int:
     for name, t, cpu, same in rows:
         print(f"| {name} | {t:.2f} | {cpu:.1f} | {args.runs / t:.2f} | {t1 / t:.2f}x | "
               f"{'yes' if same else 'NO'} |")
-    speedup = t1 / t2
     target = 1.8
-    print(f"target: 2 workers >= {target}x faster than 1: "
-          f"{'MET' if speedup >= target else 'NOT MET'} ({speedup:.2f}x)")
+    for what, base in (("the in-process worker", t1), ("a pool of 1 worker process", tp1)):
+        speedup = base / t2
+        print(f"target: 2 workers >= {target}x faster than {what}: "
+              f"{'MET' if speedup >= target else 'NOT MET'} ({speedup:.2f}x)")
     return 0 if all(same for *_, same in rows) else 1
 
 
