@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError, LogFormatError
+from ..io.eventlog import parse_float as _num
 from ..io.files import read_text_file
 from ..types import Obs, Odom
 from .base import Dataset, GroundTruth, params_from, read_table
@@ -25,17 +26,6 @@ from .base import Dataset, GroundTruth, params_from, read_table
 #: sensor 0.01·I (range m², bearing rad²).
 ODOM_COV = np.diag([0.1, 0.1, 0.01])
 SLAM_DEFAULTS = {"sigma_range_m": 0.1, "sigma_bearing_rad": 0.1}
-
-
-def _num(tok, what, path, lineno):
-    try:
-        v = float(tok)
-    except ValueError:
-        raise LogFormatError(f"{what} is not a number: {tok[:30]!r}", path=path,
-                             line=lineno) from None
-    if not math.isfinite(v):
-        raise LogFormatError(f"{what} is not finite: {tok[:30]!r}", path=path, line=lineno)
-    return v
 
 
 def parse_sensor_data(path, *, known_ids: bool = True, strict: bool = False):

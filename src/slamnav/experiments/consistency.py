@@ -20,46 +20,13 @@ from pathlib import Path
 from typing import Iterable, Sequence
 
 import numpy as np
-from ..stats import chi2_ppf
+from ..metrics.consistency import chi2_band
 
 #: series names written by the runners: (time key, value key, dof)
 SERIES = {
     "pose_nees": ("nees_t", "nees", 3),
     "nis": ("nis_t", "nis", 2),
 }
-
-
-def chi2_band(dof: int, n: int | np.ndarray, prob: float = 0.95
-              ) -> tuple[np.ndarray, np.ndarray]:
-    """Two-sided band of the average of ``n`` chi-square(``dof``) samples.
-
-    Parameters
-    ----------
-    dof : int
-        Degrees of freedom of one sample (3 for a planar pose, 2 for an innovation).
-    n : int or ndarray of int
-        How many samples are averaged; entries < 1 give NaN.
-    prob : float
-        Probability mass inside the band (0.95 = the usual 95 % band).
-
-    Returns
-    -------
-    lower, upper : ndarray
-        ``chi2.ppf((1 -/+ prob)/2, dof*n) / n``, same shape as ``n``.
-
-    Examples
-    --------
-    >>> lo, hi = chi2_band(3, 50)
-    >>> round(float(lo), 3), round(float(hi), 3)
-    (2.36, 3.716)
-    """
-    n = np.asarray(n, float)
-    a = (1.0 - prob) / 2.0
-    with np.errstate(invalid="ignore", divide="ignore"):
-        safe = np.where(n >= 1, n, np.nan)
-        lo = chi2_ppf(a, dof * safe) / safe
-        hi = chi2_ppf(1.0 - a, dof * safe) / safe
-    return lo, hi
 
 
 @dataclass

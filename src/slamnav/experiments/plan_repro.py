@@ -23,11 +23,11 @@ import numpy as np
 
 from ..config.planner import PlannerSettings
 from ..errors import ConfigError
-from ..io.atomic import atomic_open, save_figure, write_json, write_text
+from ..io.atomic import save_figure, write_json, write_npz, write_text
 from ..planning import PlanResult, any_angle_reference, plan_route
 
 __all__ = ["MapCase", "THESIS_MAPS", "REPRO_SETTINGS", "thesis_world", "plan_case",
-           "reproduce_plans", "run", "save_plan", "path_csv_text", "write_npz", "table_csv",
+           "reproduce_plans", "run", "save_plan", "path_csv_text", "table_csv",
            "table_markdown"]
 
 
@@ -244,20 +244,6 @@ def _figure(world, res, case, method):
     return fig
 
 
-def write_npz(path, **arrays) -> None:
-    """``np.savez_compressed`` atomically and byte-reproducibly (fixed zip timestamps;
-    numpy's own stamps the current time)."""
-    import zipfile
-
-    with atomic_open(path, "wb") as fh:
-        with zipfile.ZipFile(fh, "w", compression=zipfile.ZIP_DEFLATED) as zf:
-            for name, arr in arrays.items():
-                info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
-                info.compress_type = zipfile.ZIP_DEFLATED
-                with zf.open(info, "w", force_zip64=True) as member:
-                    np.lib.format.write_array(member, np.asanyarray(arr), allow_pickle=False)
-
-
 def path_csv_text(path) -> str:
     """A route as CSV text with header ``x,y``."""
     buf = _io.StringIO()
@@ -303,7 +289,7 @@ def save_plan(out_dir, result: PlanResult, settings: PlannerSettings, *, means=N
     write_text(out / "path.csv", path_csv_text(result.path))
     write_text(out / "raw_path.csv", path_csv_text(result.raw_path))
     g = result.grid
-    write_npz(out / "plan.npz", xs=g.xs, ys=g.ys, value=result.value, dead=g.dead)
+    write_npz(out / "plan.npz", {"xs": g.xs, "ys": g.ys, "value": result.value, "dead": g.dead})
     summary = result.summary()
     summary["settings"] = to_toml_dict(settings)
     if start is not None:

@@ -38,15 +38,19 @@ _TRIU = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
 
 # ---------------------------------------------------------------- reading
 
-def _num(tok: str, what: str, path, lineno) -> float:
+def parse_float(tok: str, what: str, path, lineno) -> float:
+    """A finite float from a text field, else LogFormatError naming file:line and ``what``."""
     try:
         v = float(tok)
     except ValueError:
-        raise LogFormatError(f"{what} is not a number: {tok!r}", path=path,
+        raise LogFormatError(f"{what} is not a number: {tok[:30]!r}", path=path,
                              line=lineno) from None
     if not math.isfinite(v):
-        raise LogFormatError(f"{what} is not finite: {tok!r}", path=path, line=lineno)
+        raise LogFormatError(f"{what} is not finite: {tok[:30]!r}", path=path, line=lineno)
     return v
+
+
+_num = parse_float
 
 
 def _int(tok: str, what: str, path, lineno) -> int:

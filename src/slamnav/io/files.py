@@ -42,5 +42,7 @@ def read_text_file(path, error: type[Exception] = InputError) -> str:
         return path.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise error("file not found", path=str(path)) from None
+    except IsADirectoryError:
+        raise error("is a directory, not a file", path=str(path)) from None
     except (OSError, UnicodeDecodeError) as exc:
         raise error(f"cannot read: {exc}", path=str(path)) from None

@@ -103,21 +103,22 @@ def chi2_interval(dof: int, prob: float = 0.95):
     return chi2_ppf(a, dof), chi2_ppf(1.0 - a, dof)
 
 
-def chi2_band(dof: int, n_runs: int = 1, prob: float = 0.95):
+def chi2_band(dof: int, n_runs=1, prob: float = 0.95):
     """Acceptance band of the MEAN of ``n_runs`` independent χ²(dof) values.
 
     Parameters
     ----------
     dof : int
         Degrees of freedom of one value (3 for the pose NEES, 2 for the NIS).
-    n_runs : int
-        How many values are averaged.
+    n_runs : int or ndarray of int
+        How many values are averaged; entries < 1 give NaN.
     prob : float
         Two-sided probability.
 
     Returns
     -------
-    (lo, hi) : tuple of float
+    (lo, hi) : floats, or ndarrays shaped like ``n_runs``
+        ``chi2.ppf((1 -/+ prob)/2, dof*n) / n``.
 
     Examples
     --------
@@ -125,5 +126,13 @@ def chi2_band(dof: int, n_runs: int = 1, prob: float = 0.95):
     >>> round(lo, 3), round(hi, 3)
     (2.36, 3.716)
     """
-    lo, hi = chi2_interval(dof * n_runs, prob)
-    return lo / n_runs, hi / n_runs
+    from ..stats import chi2_ppf
+    n = np.asarray(n_runs, float)
+    a = (1.0 - prob) / 2.0
+    with np.errstate(invalid="ignore", divide="ignore"):
+        safe = np.where(n >= 1, n, np.nan)
+        lo = chi2_ppf(a, dof * safe) / safe
+        hi = chi2_ppf(1.0 - a, dof * safe) / safe
+    if np.ndim(n_runs) == 0:
+        return float(lo), float(hi)
+    return lo, hi

@@ -162,8 +162,8 @@ def index_markdown(summary: dict, figures, extras) -> str:
         lines += ["", f"Dead-reckoning run: {dr.get('state')}, reached goal "
                       f"{_fmt(dr.get('reached_goal'))}, returned home "
                       f"{_fmt(dr.get('returned_home'))}, collisions {dr.get('collisions')}."]
-    lines += ["", f"Rerun: `slamnav mission scenario.toml --out DIR` (this folder's "
-                  f"`scenario.toml` holds the resolved settings and seed).", ""]
+    lines += ["", "Rerun: `slamnav mission scenario.toml --out DIR` (this folder's "
+                  "`scenario.toml` holds the resolved settings and seed).", ""]
     for f, cap in figures:
         lines += [f"## {cap}", "", f"![{cap}]({f})", ""]
     if extras:

@@ -36,6 +36,7 @@ import numpy as np
 from ..errors import InputError
 from ..geometry import wrap_angle
 from ..io.atomic import write_text
+from ..io.files import read_text_file
 
 POSES_HEADER = ["t", "x", "y", "theta", "var_x", "cov_xy", "cov_xtheta", "var_y",
                 "cov_ytheta", "var_theta"]
@@ -48,20 +49,9 @@ PLOT_RES = 1e5  # time-plot values in 10 µm / 10 µrad steps (errors are often 
 
 # ------------------------------------------------------------------ readers
 
-def _read_text(path: Path) -> str:
-    try:
-        return path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError("file not found", path=str(path)) from None
-    except IsADirectoryError:
-        raise InputError("is a directory, not a file", path=str(path)) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read: {exc}", path=str(path)) from None
-
-
 def _csv_rows(path: Path):
     """(header, [(lineno, fields)]) of a small CSV; blank lines skipped."""
-    text = _read_text(path)
+    text = read_text_file(path)
     rows = list(csv.reader(_io.StringIO(text)))
     if not rows:
         raise InputError("empty file (no header)", path=str(path), line=1)
@@ -239,7 +229,7 @@ def read_map_history(path: str | Path):
 
 def _read_json(path: Path) -> dict:
     try:
-        obj = json.loads(_read_text(path))
+        obj = json.loads(read_text_file(path))
     except json.JSONDecodeError as exc:
         raise InputError(f"not valid JSON: {exc.msg}", path=str(path), line=exc.lineno) from None
     return obj if isinstance(obj, dict) else {}
