@@ -68,6 +68,26 @@ def test_match_landmarks_counts_spurious_and_missed():
     assert byid.true_index.tolist() == [2, 0] and byid.spurious == 0 and byid.missed == 1
 
 
+@pytest.mark.parametrize("seed", range(40))
+def test_matching_equals_the_full_hungarian(seed):
+    # the split into lone pairs + a smaller Hungarian must find as many pairs, with
+    # the same total distance, as one Hungarian over everything
+    from scipy.optimize import linear_sum_assignment
+    rng = np.random.default_rng(seed)
+    true = rng.uniform(0, 12, (rng.integers(1, 30), 2))
+    est = np.vstack([true[rng.random(len(true)) < 0.8] + rng.normal(0, 0.4, (1, 2)),
+                     rng.uniform(0, 12, (rng.integers(0, 8), 2))])
+    est = est[rng.permutation(len(est))]
+    m = match_landmarks(est, true, max_dist_m=1.0)
+    D = np.hypot(*(est[:, None] - true[None]).transpose(2, 0, 1))
+    r, c = linear_sum_assignment(np.where(D <= 1.0, D, 1e9))
+    ok = D[r, c] <= 1.0
+    assert m.est_index.size == ok.sum()
+    assert m.errors.sum() == pytest.approx(D[r, c][ok].sum(), abs=1e-12)
+    assert len(set(m.est_index.tolist())) == len(set(m.true_index.tolist())) == m.est_index.size
+    assert np.all(m.errors <= 1.0)
+
+
 def test_align_to_start_and_evaluate():
     # truth starts at (2, 1, pi/2); the estimate lives in its start frame
     truth = np.array([[2.0, 1.0, math.pi / 2], [2.0, 2.0, math.pi / 2]])

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import sys
 from collections import deque
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -52,6 +53,23 @@ def limit_threads(preload: tuple = ()) -> None:
     except ImportError:  # pragma: no cover - optional
         return
     threadpool_limits(limits=1)  # libraries already loaded; not a context: stays
+
+
+def _skip_teardown() -> None:  # pragma: no cover - runs as a worker exits
+    # Python's finalisation of a worker holding numba/LLVM takes ~0.25 s and frees
+    # nothing the OS would not; results were already sent back.
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):
+            stream.flush()
+    os._exit(0)
+
+
+def pool_worker_init(preload: tuple = ()) -> None:
+    """Initializer of a local pool worker: one BLAS thread, ``preload`` imported, and
+    no interpreter teardown at exit (registered last, so it runs first)."""
+    limit_threads(preload)
+    import atexit
+    atexit.register(_skip_teardown)
 
 
 @contextlib.contextmanager
@@ -129,7 +147,7 @@ class PoolEngine(Engine):
             # spawn: no inherited threads or locks (fork is unsafe with threads)
             self._ex = ProcessPoolExecutor(
                 max_workers=self.workers, mp_context=multiprocessing.get_context("spawn"),
-                initializer=limit_threads, initargs=(self.preload,))
+                initializer=pool_worker_init, initargs=(self.preload,))
         return self._ex
 
     def _drop(self) -> None:

@@ -68,16 +68,41 @@ def match_landmarks(est_means, true_means, max_dist_m: float = 1.0, est_ids=None
                 ti.append(j)
         ei, ti = np.array(ei, int), np.array(ti, int)
     elif E.shape[0] and T.shape[0]:
-        from scipy.optimize import linear_sum_assignment
         D = np.hypot(E[:, None, 0] - T[None, :, 0], E[:, None, 1] - T[None, :, 1])
-        big = 1e6 + D.max()
-        ei, ti = linear_sum_assignment(np.where(D <= max_dist_m, D, big))
-        ok = D[ei, ti] <= max_dist_m
-        ei, ti = ei[ok], ti[ok]
+        ei, ti = _assign(D, max_dist_m)
     else:
         ei, ti = np.zeros(0, int), np.zeros(0, int)
     err = np.hypot(*(E[ei] - T[ti]).T) if ei.size else np.zeros(0)
     return LandmarkMatch(ei, ti, int(E.shape[0] - ei.size), int(T.shape[0] - ti.size), err)
+
+
+def _assign(D: np.ndarray, max_dist_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Most pairs within ``max_dist_m``, then least total distance (Hungarian).
+
+    The problem splits into the connected parts of the within-gate graph. A pair that
+    is each other's only candidate is matched as is; only the rest goes to scipy's
+    solver (imported just then: scipy.optimize costs ~0.3 s per sweep worker).
+    """
+    A = D <= max_dist_m
+    rows, cols = A.sum(1), A.sum(0)
+    lone = (rows == 1) & (cols[np.argmax(A, axis=1)] == 1)
+    ei = np.flatnonzero(lone)
+    ti = np.argmax(A[ei], axis=1)
+    rest_r = np.flatnonzero((rows > 0) & ~lone)
+    if rest_r.size:
+        from scipy.optimize import linear_sum_assignment
+        rest_c = np.flatnonzero(cols > 0)
+        rest_c = rest_c[~np.isin(rest_c, ti)]
+        S = D[np.ix_(rest_r, rest_c)]
+        # out-of-gate pairs cost more than any sum of in-gate ones: cardinality first
+        big = 1e6 + S.size * max(float(max_dist_m), 1.0)
+        r, c = linear_sum_assignment(np.where(S <= max_dist_m, S, big))
+        ok = S[r, c] <= max_dist_m
+        ei = np.concatenate([ei, rest_r[r[ok]]])
+        ti = np.concatenate([ti, rest_c[c[ok]]])
+        order = np.argsort(ei, kind="stable")
+        ei, ti = ei[order], ti[order]
+    return ei.astype(int), ti.astype(int)
 
 
 def map_rmse(est_means, true_means, **kw) -> float:
