@@ -87,29 +87,46 @@ def test_mrclam_omega_scale_improves_dead_reckoning():
     assert errs[0.9] < 0.7 * errs[1.0]
 
 
-#: Measured position RMSE / dead-reckoning RMSE with known ids (robots 1..5):
-#: 0.85/5.06, 0.87/2.70, 0.18/3.98, 0.42/1.58, 1.81/3.18 m.
+#: Measured position RMSE / dead-reckoning RMSE with known ids (robots 1..5), FEJ on
+#: (the MRCLAM default): 0.47/5.06, 0.27/2.70, 0.19/3.98, 0.30/1.58, 0.78/3.18 m —
+#: at most 0.25 of dead reckoning's. (Standard EKF: 0.85, 0.87, 0.18, 0.42, 1.81 m.)
 @pytest.mark.slow
 @pytest.mark.parametrize("robot", [1, 2, 3, 4, 5])
 def test_mrclam_known_ids_well_below_dead_reckoning(robot):
     ds = mrclam(robot)
     m = run_dataset(ds, dataset_settings(ds, known_ids=True)).metrics
     assert m["map"]["n_matched"] == 15
-    # worst measured ratio 0.57 (robot 5: its heading is off when it first sees
-    # landmarks, and an EKF cannot undo a rotation of the whole map)
-    assert m["position"]["rmse_m"] < 0.7 * m["dead_reckoning"]["rmse_m"]
+    assert m["position"]["rmse_m"] < 0.4 * m["dead_reckoning"]["rmse_m"]
 
 
-#: Unknown association, measured: 1.05/5.06, 1.14/2.70, 0.23/3.98, 0.73/1.58,
-#: 2.46/3.18 m. The results hinge on a few association decisions (small setting
-#: changes move single robots by metres), so the bound has a margin.
+#: Unknown association (nearest neighbour, FEJ), measured: 1.02/5.06, 0.30/2.70,
+#: 0.16/3.98, 0.64/1.58, 1.75/3.18 m — at most 0.55 of dead reckoning's. Landmarks 6
+#: and 7 stand 0.73 m apart, so some decisions are close calls and small setting
+#: changes move single robots (see the README); the bound keeps a margin.
 @pytest.mark.slow
 @pytest.mark.parametrize("robot", [1, 2, 3, 4, 5])
-def test_mrclam_unknown_ids_below_dead_reckoning(robot):
+def test_mrclam_unknown_ids_well_below_dead_reckoning(robot):
     ds = mrclam(robot)
     m = run_dataset(ds, dataset_settings(ds)).metrics
     assert m["association"] == "nn"
-    assert m["position"]["rmse_m"] < 0.9 * m["dead_reckoning"]["rmse_m"]
+    assert m["position"]["rmse_m"] < 0.7 * m["dead_reckoning"]["rmse_m"]
+
+
+@pytest.mark.slow
+def test_mrclam_fej_keeps_the_heading_consistent():
+    """Robot 5 meets new landmarks after 40 s blind (heading σ ≈ 20°): the standard EKF
+    becomes sure of a heading 45° off; FEJ keeps the heading NEES near its χ²(1) mean."""
+    ds = mrclam(5)
+    med = {}
+    for fej in (False, True):
+        run = run_dataset(ds, dataset_settings(ds, {"fej": fej}, known_ids=True)).run
+        tr = ds.truth
+        th = np.interp(run.times, tr.t, np.unwrap(tr.th))
+        e = (run.poses[:, 2] - th + np.pi) % (2 * np.pi) - np.pi
+        var = run.pose_covs[:, 2, 2]
+        ok = var > 0
+        med[fej] = float(np.median(e[ok] ** 2 / var[ok]))
+    assert med[True] < 3.0 < 30.0 < med[False]
 
 
 @pytest.mark.parametrize("key", ["omega_scale", "v_scale"])

@@ -16,24 +16,32 @@ from slamnav.types import Odom
 class DenseEkf:
     """Textbook dense EKF-SLAM (thesis ch. 2) with full matrices: the reference."""
 
-    def __init__(self, R, offset=None, x0=(0, 0, 0), P0=np.zeros((3, 3))):
+    def __init__(self, R, offset=None, x0=(0, 0, 0), P0=np.zeros((3, 3)), fej=False):
         self.x = np.array(x0, float)
         self.P = np.array(P0, float)
         self.R = R
         self.offset = offset
         self.ids = []
+        # FEJ (Huang et al. 2008): Jacobians at the first landmark estimates and at
+        # the PREDICTED previous position
+        self.fej = fej
+        self.first = []
+        self.p_pred = self.x[:2].copy()
 
     def predict(self, delta, Pd):
         N = self.x.size
         th = self.x[2]
         c, s = math.cos(th), math.sin(th)
+        new = np.array([self.x[0] + c * delta[0] - s * delta[1],
+                        self.x[1] + s * delta[0] + c * delta[1], self.x[2] + delta[2]])
+        base = self.p_pred if self.fej else self.x[:2]
         F = np.eye(N)
-        F[0, 2] = -delta[0] * s - delta[1] * c
-        F[1, 2] = delta[0] * c - delta[1] * s
+        F[0, 2] = -(new[1] - base[1])
+        F[1, 2] = new[0] - base[0]
         Fd = np.zeros((N, 3))
         Fd[:3, :3] = [[c, -s, 0], [s, c, 0], [0, 0, 1]]
-        self.x[:3] = [self.x[0] + c * delta[0] - s * delta[1],
-                      self.x[1] + s * delta[0] + c * delta[1], self.x[2] + delta[2]]
+        self.x[:3] = new
+        self.p_pred = new[:2].copy()
         self.P = F @ self.P @ F.T + Fd @ Pd @ Fd.T
 
     def update(self, zs, ids):
@@ -51,7 +59,7 @@ class DenseEkf:
             nu = np.zeros(2 * len(rows))
             for q, (z, j) in enumerate(rows):
                 m = self.x[3 + 2 * j:5 + 2 * j]
-                hx, hm = rb.h_jac(self.x[:3], m, self.offset)
+                hx, hm = rb.h_jac(self.x[:3], self.first[j] if self.fej else m, self.offset)
                 H[2 * q:2 * q + 2, :3] = hx
                 H[2 * q:2 * q + 2, 3 + 2 * j:5 + 2 * j] = hm
                 v = z - rb.h(self.x[:3], m, self.offset)
@@ -75,6 +83,7 @@ class DenseEkf:
             self.P = F @ Paum @ F.T
             self.x = np.concatenate([self.x, m])
             self.ids.append(lid)
+            self.first.append(m.copy())
 
 
 def _wrap(a):
@@ -93,18 +102,19 @@ def _scenario(rng, n_lm=8, steps=25):
     return deltas, scans
 
 
+@pytest.mark.parametrize("fej", [False, True])
 @pytest.mark.parametrize("update", ["batch", "sequential"])
 @pytest.mark.parametrize("offset", [None, (0.4, -0.1, 0.3)])
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_agrees_with_dense_reference(update, offset, seed):
+def test_agrees_with_dense_reference(update, offset, seed, fej):
     rng = np.random.default_rng(seed)
     R = np.diag([0.1 ** 2, 0.02 ** 2])
     st = SlamSettings(association="known", sigma_range_m=0.1, sigma_bearing_rad=0.02,
-                      update=update, sensor_offset=offset or (0, 0, 0),
+                      update=update, sensor_offset=offset or (0, 0, 0), fej=fej,
                       initial_pose_std=(0.01, 0.02, 0.01), initial_capacity=2)
     ekf = EkfSlam(st)
     ref = DenseEkf(R, None if offset is None else np.array(offset),
-                   P0=np.diag([1e-4, 4e-4, 1e-4]))
+                   P0=np.diag([1e-4, 4e-4, 1e-4]), fej=fej)
     deltas, scans = _scenario(rng)
     for t, (d, (z, ids)) in enumerate(zip(deltas, scans)):
         Pd = odometry_cov(d)

@@ -136,12 +136,12 @@ def _numpy_kernels(monkeypatch):
     monkeypatch.setattr(_kernels, "nn_assign", None)
 
 
-def _drive(association, update="batch", joseph=False, steps=60, seed=7):
+def _drive(association, update="batch", joseph=False, steps=60, seed=7, fej=False):
     """A filter driven round a ring of landmarks; returns it."""
     rng = np.random.default_rng(seed)
     L = np.column_stack([np.cos(np.linspace(0, 6, 25)), np.sin(np.linspace(0, 6, 25))]) * 6
     ekf = EkfSlam(SlamSettings(association=association, update=update, joseph=joseph,
-                               sigma_range_m=0.1, sigma_bearing_rad=0.01,
+                               fej=fej, sigma_range_m=0.1, sigma_bearing_rad=0.01,
                                sensor_offset=(0.1, 0.0, 0.0)))
     x = np.zeros(3)
     d = np.array([0.3, 0.0, 0.05])
@@ -160,14 +160,16 @@ def _drive(association, update="batch", joseph=False, steps=60, seed=7):
     return ekf
 
 
-@pytest.mark.parametrize("association,update,joseph", [
-    ("known", "batch", False), ("nn", "batch", False), ("known", "sequential", False),
-    ("jcbb", "batch", False), ("known", "batch", True)])
-def test_numpy_and_compiled_filters_agree(monkeypatch, association, update, joseph):
-    a = _drive(association, update, joseph)
+@pytest.mark.parametrize("association,update,joseph,fej", [
+    ("known", "batch", False, False), ("nn", "batch", False, False),
+    ("known", "sequential", False, False), ("jcbb", "batch", False, False),
+    ("known", "batch", True, False), ("jcbb", "batch", False, True),
+    ("known", "sequential", True, True)])
+def test_numpy_and_compiled_filters_agree(monkeypatch, association, update, joseph, fej):
+    a = _drive(association, update, joseph, fej=fej)
     with monkeypatch.context() as mp:
         _numpy_kernels(mp)
-        b = _drive(association, update, joseph)
+        b = _drive(association, update, joseph, fej=fej)
     assert a.counts == b.counts and a.counts["matched"] > 0.8 * a.counts["obs"]
     assert np.allclose(a.state, b.state, rtol=0, atol=1e-9)
     assert np.allclose(a.cov, b.cov, rtol=0, atol=1e-9)
@@ -212,7 +214,7 @@ def test_two_thread_downdate_is_bit_for_bit_the_single_thread_one(monkeypatch):
     N, slots = ekf.dim, np.array([3, 17, 30])
     z = _obs(ekf, rng, slots)
     xa, Pa = ekf._x.copy(), ekf._P.copy()
-    da, ok = _kernels.fused_update_upper_nb(xa, Pa, N, slots, z, ekf.R, ekf._offset_arr)
+    da, ok = _kernels.fused_update_upper_nb(xa, Pa, N, slots, z, ekf.R, ekf._offset_arr, xa)
     assert ok
     monkeypatch.setattr(_kernels, "THREAD_MIN_DIM", 10)
     monkeypatch.setattr(_kernels, "_THREADS", 2)

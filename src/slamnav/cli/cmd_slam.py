@@ -31,6 +31,8 @@ from ..errors import ConfigError, InputError
 @click.option("--update", "update", type=click.Choice(["batch", "sequential"]), default=None,
               help="One stacked update per time step, or one per observation [batch].")
 @click.option("--joseph", is_flag=True, default=None, help="Joseph-form covariance update.")
+@click.option("--fej", is_flag=True, default=None,
+              help="First-estimates Jacobians (consistent heading on long blind stretches).")
 @click.option("--confirm-after", type=click.IntRange(min=0), default=None, metavar="K",
               help="Provisional landmarks confirmed after K sightings (0 = off) [0].")
 @click.option("--config", "config", default=None, metavar="TOML",
@@ -50,7 +52,7 @@ from ..errors import ConfigError, InputError
               help="Progress bar on stderr [default: when stderr is a terminal].")
 @click.option("-q", "--quiet", is_flag=True, help="Print nothing on success.")
 def command(log, out_dir, known_ids, association, gate, new_gate, sigma_range, sigma_bearing,
-            update, joseph, confirm_after, config, truth, match_dist, snapshot_every, figures,
+            update, joseph, fej, confirm_after, config, truth, match_dist, snapshot_every, figures,
             progress, quiet):
     """Run EKF-SLAM on the event log LOG and write the result files to DIR.
 
@@ -77,7 +79,7 @@ def command(log, out_dir, known_ids, association, gate, new_gate, sigma_range, s
         overrides["association"] = "known" if known_ids else association
     for key, val in (("gate_prob", gate), ("new_gate_prob", new_gate),
                      ("sigma_range_m", sigma_range), ("sigma_bearing_rad", sigma_bearing),
-                     ("update", update), ("joseph", joseph),
+                     ("update", update), ("joseph", joseph), ("fej", fej),
                      ("confirm_after", confirm_after)):
         if val is not None:
             overrides[key] = val

@@ -61,6 +61,12 @@ class SlamSettings(Settings):
         One stacked update per time step, or one per observation (relinearised).
     joseph : bool
         Joseph-form covariance update (slower; robust to a sub-optimal gain).
+    fej : bool
+        First-estimates Jacobians (Huang, Mourikis & Roumeliotis, 2008): measurement
+        Jacobians at each landmark's first estimate, the prediction Jacobian from the
+        predicted (not the corrected) previous position. Keeps the unobservable
+        global heading unobservable, so the heading variance cannot collapse from
+        re-observing a landmark just added; off = the thesis' standard EKF.
     confirm_after : int
         Provisional landmarks: confirmed after this many sightings (0 = off: every new
         landmark is confirmed at once, as in the thesis).
@@ -90,6 +96,7 @@ class SlamSettings(Settings):
     sensor_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
     update: Literal["batch", "sequential"] = "batch"
     joseph: bool = False
+    fej: bool = False
     confirm_after: int = Field(0, ge=0)
     confirm_window: int = Field(10, ge=1)
     jcbb_max_obs: int = Field(12, ge=1)

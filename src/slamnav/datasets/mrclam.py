@@ -56,7 +56,12 @@ DEFAULTS = {
 
 #: Filter defaults (SlamSettings keys). Measured against Vicon in the data README:
 #: range std ≈ 0.14 m, bearing std ≈ 1°, ~2 % outliers — inflated a little for them.
-SLAM_DEFAULTS = {"sigma_range_m": 0.15, "sigma_bearing_rad": 0.035}
+#: FEJ: the camera sees ±33°, so a robot often drives tens of seconds without a
+#: landmark and meets new ones with its heading σ at 10–20°; the standard EKF then
+#: gains false heading information from re-sighting a landmark it just added (robot
+#: 5, known ids: heading NEES median 738, RMS 1.81 m); with FEJ the median is 1.2 and
+#: the RMS 0.78 m (every robot improves; see the README's results table).
+SLAM_DEFAULTS = {"sigma_range_m": 0.15, "sigma_bearing_rad": 0.035, "fej": True}
 
 
 def robots_in(folder) -> list[int]:

@@ -58,7 +58,7 @@ def _wrap(a):
     return (a + np.pi) % (2.0 * np.pi) - np.pi
 
 
-def predict_obs_numpy(x, P, idx, R, sp):
+def predict_obs_numpy(x, P, idx, R, sp, xl=None):
     """Predicted measurements and innovation covariances of landmarks ``idx``.
 
     Parameters
@@ -72,6 +72,9 @@ def predict_obs_numpy(x, P, idx, R, sp):
     R : ndarray, shape (2, 2)
     sp : ndarray, shape (5,)
         Sensor world pose and d(sensor xy)/dθ: (sx, sy, sθ, dsx, dsy).
+    xl : ndarray, shape (cap,), optional
+        Landmark positions the Jacobians are taken at (first estimates, for FEJ);
+        default ``x``. The predicted measurements always use ``x``.
 
     Returns
     -------
@@ -92,6 +95,11 @@ def predict_obs_numpy(x, P, idx, R, sp):
     zp = np.empty((m, 2))
     zp[:, 0] = d
     zp[:, 1] = _wrap(np.arctan2(dy, dx) - sth)
+    if xl is not None and xl is not x:
+        dx = xl[j] - sx
+        dy = xl[j + 1] - sy
+        q = dx * dx + dy * dy
+        d = np.sqrt(q)
     a00, a01, a10, a11 = dx / d, dy / d, -dy / q, dx / q
     Hm = np.empty((m, 2, 2))
     Hm[:, 0, 0], Hm[:, 0, 1], Hm[:, 1, 0], Hm[:, 1, 1] = a00, a01, a10, a11
@@ -180,14 +188,15 @@ def sensor_params(x, off):
                      -s * ox - c * oy, c * ox - s * oy])
 
 
-def fused_update_numpy(x, P, N, slots, z, R, off):
+def fused_update_numpy(x, P, N, slots, z, R, off, xl=None):
     """The whole EKF update for observations ``z`` (k, 2) of landmarks ``slots`` (k,).
 
-    Linearises at the current state, fuses all k observations at once, updates x and
+    Linearises at the current state (landmarks at ``xl`` if given: FEJ), fuses all k
+    observations at once, updates x and
     P in place (P −= W Wᵀ) and returns the individual NIS of each observation before
     the update, shape (k,). Raises ``LinAlgError`` if S is not positive definite.
     """
-    zp, S1, Hx, Hm = predict_obs_numpy(x, P, slots, R, sensor_params(x, off))
+    zp, S1, Hx, Hm = predict_obs_numpy(x, P, slots, R, sensor_params(x, off), xl)
     d2 = np.diagonal(mahal_matrix_numpy(z, zp, S1)).copy()
     nu = (z - zp).ravel()
     nu[1::2] = _wrap(nu[1::2])
@@ -252,14 +261,14 @@ def correct_prep_upper_numpy(P, N, slots, Hx, Hm, R):
     return PHt, S
 
 
-def fused_update_upper_numpy(x, P, N, slots, z, R, off):
+def fused_update_upper_numpy(x, P, N, slots, z, R, off, xl=None):
     """:func:`fused_update_numpy` for upper-triangle storage of P.
 
     Reads P only where i ≤ j (and the full robot block P[:3, :3]), and leaves the
     upper triangle and the robot block exact; the rest of the lower triangle is not
     maintained (mirror with :func:`mirror_upper` before reading it).
     """
-    zp, S1, Hx, Hm = predict_obs_numpy(x, P, slots, R, sensor_params(x, off))
+    zp, S1, Hx, Hm = predict_obs_numpy(x, P, slots, R, sensor_params(x, off), xl)
     d2 = np.diagonal(mahal_matrix_numpy(z, zp, S1)).copy()
     nu = (z - zp).ravel()
     nu[1::2] = _wrap(nu[1::2])
@@ -285,10 +294,10 @@ def flush_cross_numpy(P, N, a, b):
     P[1, 3:N] += b * P[2, 3:N]
 
 
-def gate_all_numpy(x, P, n, R, off, z):
+def gate_all_numpy(x, P, n, R, off, z, xl=None):
     """Predicted z, S, H_x, H_m of all n landmarks and the (k, n) Mahalanobis matrix
     of observations ``z`` (k, 2) against them, in one call."""
-    zp, S, Hx, Hm = predict_obs_numpy(x, P, np.arange(n), R, sensor_params(x, off))
+    zp, S, Hx, Hm = predict_obs_numpy(x, P, np.arange(n), R, sensor_params(x, off), xl)
     return zp, S, Hx, Hm, mahal_matrix_numpy(z, zp, S)
 
 
@@ -350,7 +359,7 @@ def wrap1(a):  # pragma: no cover - compiled
     return (a + np.pi) % (2.0 * np.pi) - np.pi
 
 @_jit
-def predict_obs_nb(x, P, idx, R, sp):  # pragma: no cover - compiled
+def predict_obs_nb(x, P, idx, R, sp, xl):  # pragma: no cover - compiled
     m = idx.size
     sx, sy, sth, dsx, dsy = sp[0], sp[1], sp[2], sp[3], sp[4]
     zp = np.empty((m, 2))
@@ -366,6 +375,10 @@ def predict_obs_nb(x, P, idx, R, sp):  # pragma: no cover - compiled
         d = np.sqrt(q)
         zp[r, 0] = d
         zp[r, 1] = wrap1(np.arctan2(dy, dx) - sth)
+        dx = xl[j] - sx             # Jacobians at xl (= x unless FEJ)
+        dy = xl[j + 1] - sy
+        q = dx * dx + dy * dy
+        d = np.sqrt(q)
         a00, a01, a10, a11 = dx / d, dy / d, -dy / q, dx / q
         e0 = -(dx * dsx + dy * dsy) / d
         e1 = (dy * dsx - dx * dsy) / q - 1.0
@@ -575,7 +588,7 @@ def correct_prep_upper_nb(P, N, slots, Hx, Hm, R):  # pragma: no cover - compile
     return PHt, S
 
 @_jit
-def _fused_core(x, P, N, slots, z, R, off, upper, down=True):  # pragma: no cover - compiled
+def _fused_core(x, P, N, slots, z, R, off, xl, upper, down=True):  # pragma: no cover - compiled
     c, s = np.cos(x[2]), np.sin(x[2])
     sp = np.empty(5)
     sp[0] = x[0] + c * off[0] - s * off[1]
@@ -583,7 +596,7 @@ def _fused_core(x, P, N, slots, z, R, off, upper, down=True):  # pragma: no cove
     sp[2] = x[2] + off[2]
     sp[3] = -s * off[0] - c * off[1]
     sp[4] = c * off[0] - s * off[1]
-    zp, S1, Hx, Hm = predict_obs_nb(x, P, slots, R, sp)
+    zp, S1, Hx, Hm = predict_obs_nb(x, P, slots, R, sp, xl)
     k = slots.size
     d2 = np.empty(k)
     nu = np.empty(2 * k)
@@ -618,19 +631,19 @@ def _fused_core(x, P, N, slots, z, R, off, upper, down=True):  # pragma: no cove
     return d2, WT, True
 
 @_jit
-def fused_update_nb(x, P, N, slots, z, R, off):  # pragma: no cover - compiled
-    d2, _, ok = _fused_core(x, P, N, slots, z, R, off, False, True)
+def fused_update_nb(x, P, N, slots, z, R, off, xl):  # pragma: no cover - compiled
+    d2, _, ok = _fused_core(x, P, N, slots, z, R, off, xl, False, True)
     return d2, ok
 
 @_jit
-def fused_update_upper_nb(x, P, N, slots, z, R, off):  # pragma: no cover - compiled
-    d2, _, ok = _fused_core(x, P, N, slots, z, R, off, True, True)
+def fused_update_upper_nb(x, P, N, slots, z, R, off, xl):  # pragma: no cover - compiled
+    d2, _, ok = _fused_core(x, P, N, slots, z, R, off, xl, True, True)
     return d2, ok
 
 @_jit
-def fused_gain_upper_nb(x, P, N, slots, z, R, off):  # pragma: no cover - compiled
+def fused_gain_upper_nb(x, P, N, slots, z, R, off, xl):  # pragma: no cover - compiled
     # everything but the downdate; returns WT for a threaded one
-    return _fused_core(x, P, N, slots, z, R, off, True, False)
+    return _fused_core(x, P, N, slots, z, R, off, xl, True, False)
 
 
 def joint_cov_numpy(P, cand, Hx, Hm):
@@ -696,7 +709,7 @@ def flush_cross_nb(P, N, a, b):  # pragma: no cover - compiled
 
 
 @_jit
-def gate_all_nb(x, P, n, R, off, z):  # pragma: no cover - compiled
+def gate_all_nb(x, P, n, R, off, z, xl):  # pragma: no cover - compiled
     c, s = np.cos(x[2]), np.sin(x[2])
     sp = np.empty(5)
     sp[0] = x[0] + c * off[0] - s * off[1]
@@ -704,7 +717,7 @@ def gate_all_nb(x, P, n, R, off, z):  # pragma: no cover - compiled
     sp[2] = x[2] + off[2]
     sp[3] = -s * off[0] - c * off[1]
     sp[4] = c * off[0] - s * off[1]
-    zp, S, Hx, Hm = predict_obs_nb(x, P, np.arange(n), R, sp)
+    zp, S, Hx, Hm = predict_obs_nb(x, P, np.arange(n), R, sp, xl)
     return zp, S, Hx, Hm, mahal_matrix_nb(z, zp, S)
 
 
@@ -748,8 +761,16 @@ def gain_factor_w(PHt, S, nu):
     return WT, y
 
 
-def fused_update_w(x, P, N, slots, z, R, off):
-    d2, ok = fused_update_nb(x, P, N, slots, z, R, off)
+def predict_obs_w(x, P, idx, R, sp, xl=None):
+    return predict_obs_nb(x, P, idx, R, sp, x if xl is None else xl)
+
+
+def gate_all_w(x, P, n, R, off, z, xl=None):
+    return gate_all_nb(x, P, n, R, off, z, x if xl is None else xl)
+
+
+def fused_update_w(x, P, N, slots, z, R, off, xl=None):
+    d2, ok = fused_update_nb(x, P, N, slots, z, R, off, x if xl is None else xl)
     if not ok:
         raise np.linalg.LinAlgError("innovation covariance is not positive definite")
     return d2
@@ -794,13 +815,14 @@ def _downdate_two_threads(P, N, WT):
     mirror3_nb(P, N)
 
 
-def fused_update_upper_w(x, P, N, slots, z, R, off):
+def fused_update_upper_w(x, P, N, slots, z, R, off, xl=None):
+    xl = x if xl is None else xl
     if N >= THREAD_MIN_DIM and _THREADS > 1:
-        d2, WT, ok = fused_gain_upper_nb(x, P, N, slots, z, R, off)
+        d2, WT, ok = fused_gain_upper_nb(x, P, N, slots, z, R, off, xl)
         if ok:
             _downdate_two_threads(P, N, WT)
     else:
-        d2, ok = fused_update_upper_nb(x, P, N, slots, z, R, off)
+        d2, ok = fused_update_upper_nb(x, P, N, slots, z, R, off, xl)
     if not ok:
         raise np.linalg.LinAlgError("innovation covariance is not positive definite")
     return d2
@@ -823,11 +845,11 @@ joint_cov = joint_cov_numpy
 flush_cross = flush_cross_numpy
 gate_all = gate_all_numpy
 if _HAVE_NUMBA:
-    sub_outer, symmetrize, predict_obs = sub_outer_nb, symmetrize_nb, predict_obs_nb
+    sub_outer, symmetrize, predict_obs = sub_outer_nb, symmetrize_nb, predict_obs_w
     mahal_matrix, correct_prep = mahal_matrix_nb, correct_prep_nb
     gain_factor, fused_update = gain_factor_w, fused_update_w
     sub_outer_upper, correct_prep_upper = sub_outer_upper_nb, correct_prep_upper_nb
     fused_update_upper, mirror_upper = fused_update_upper_w, mirror_upper_nb
     nn_assign, joint_cov, flush_cross = nn_assign_nb, joint_cov_nb, flush_cross_nb
-    gate_all = gate_all_nb
+    gate_all = gate_all_w
     BACKEND = "numba"

@@ -117,6 +117,10 @@ class EkfSlam:
         cap = 3 + 2 * s.initial_capacity
         self._x = np.zeros(cap)
         self._P = np.zeros((cap, cap))
+        # FEJ: landmark positions the Jacobians are taken at (their first estimates),
+        # and the position correction since the last prediction (see predict)
+        self._xl = np.zeros(cap) if s.fej else None
+        self._corr = [0.0, 0.0]
         self._x[:3] = s.initial_pose
         self._x[2] = wrap_angle(self._x[2])
         self._P[:3, :3] = np.diag(np.square(s.initial_pose_std))
@@ -235,6 +239,12 @@ class EkfSlam:
         c, s = math.cos(x[2]), math.sin(x[2])
         ua = -dx * s - dy * c
         ub = dx * c - dy * s
+        if self._xl is not None:
+            # FEJ: the Jacobian takes the displacement from the PREDICTED previous
+            # position, p(k+1|k) - p(k|k-1): the updates' correction is added back
+            ua -= self._corr[1]
+            ub += self._corr[0]
+            self._corr = [0.0, 0.0]
         x[0] += c * dx - s * dy
         x[1] += s * dx + c * dy
         x[2] = (float(x[2]) + dth + math.pi) % _TWO_PI - math.pi   # wrap_angle, inlined
@@ -344,7 +354,12 @@ class EkfSlam:
         else:
             pairs, new = self._associate_auto(z, ok, decisions)
         if pairs:
+            if self._xl is not None:
+                px, py = float(self._x[0]), float(self._x[1])
             d2 = self._correct(z, pairs)
+            if self._xl is not None:
+                self._corr[0] += float(self._x[0]) - px
+                self._corr[1] += float(self._x[1]) - py
             if known:
                 lids = self._ids
                 pairs = [(i, slot, d) for (i, slot, _), d in zip(pairs, d2.tolist())]
@@ -389,7 +404,7 @@ class EkfSlam:
             return [], new
         zz = np.ascontiguousarray(z[rows])
         zp, S, Hx, Hm, d2 = _kernels.gate_all(self._x, self._P, self._n, self.R,
-                                              self._offset_arr, zz)      # d2: (k, n)
+                                              self._offset_arr, zz, self._xl)  # d2: (k, n)
         k = len(rows)
         nn = _kernels.nn_assign or nearest_neighbour     # compiled twin when numba is there
         if self.settings.association == "jcbb" and 1 < k <= self.settings.jcbb_max_obs:
@@ -446,7 +461,8 @@ class EkfSlam:
         """Predicted z (m, 2), S (m, 2, 2), H_x (m, 2, 3), H_m (m, 2, 2) of landmarks
         ``idx`` (None = all), vectorised (see :func:`._kernels.predict_obs_numpy`)."""
         idx = np.arange(self._n) if idx is None else np.asarray(idx, dtype=np.int64)
-        return _kernels.predict_obs(self._x, self._P, idx, self.R, self._sensor_params())
+        return _kernels.predict_obs(self._x, self._P, idx, self.R, self._sensor_params(),
+                                    self._xl)
 
     def _correct(self, z, pairs):
         """Fuse the (obs, slot, d²) pairs; returns their individual NIS before fusing."""
@@ -459,13 +475,14 @@ class EkfSlam:
             obs = [p[0] for p in pairs]
             zs = np.ascontiguousarray(z[obs])
             N, x, P, R, off = self.dim, self._x, self._P, self.R, self._offset_arr
+            xl = self._xl
             if self.settings.update == "sequential":
                 # one at a time, relinearised after each
                 d2 = np.concatenate([_kernels.fused_update_upper(x, P, N, slots[q:q + 1],
-                                                                 zs[q:q + 1], R, off)
+                                                                 zs[q:q + 1], R, off, xl)
                                      for q in range(slots.size)])
             else:
-                d2 = _kernels.fused_update_upper(x, P, N, slots, zs, R, off)
+                d2 = _kernels.fused_update_upper(x, P, N, slots, zs, R, off, xl)
             self._lower_ok = False
         self.nis.extend(d2.tolist())
         self.nis_t.extend([self.t] * len(pairs))
@@ -502,6 +519,10 @@ class EkfSlam:
         x = np.zeros(cap)
         x[:N] = self._x[:N]
         self._P, self._x = P, x
+        if self._xl is not None:
+            xl = np.zeros(cap)
+            xl[:N] = self._xl[:N]
+            self._xl = xl
         for name in ("_ids", "_seen", "_born"):
             a = getattr(self, name)
             b = np.zeros(new_l, dtype=a.dtype)
@@ -529,6 +550,8 @@ class EkfSlam:
         Gz = np.array([[ca, -r * sa], [sa, r * ca]])
         x[N] = sx + r * ca
         x[N + 1] = sy + r * sa
+        if self._xl is not None:
+            self._xl[N:N + 2] = x[N:N + 2]      # the first estimate, kept for FEJ
         cross = Gx @ P[:3, :N]                                   # (2, N)
         P[N:N + 2, :N] = cross
         P[:N, N:N + 2] = cross.T
@@ -571,6 +594,8 @@ class EkfSlam:
         m = cols.size
         self._P[:m, :m] = self._P[np.ix_(cols, cols)]
         self._x[:m] = self._x[cols]
+        if self._xl is not None:
+            self._xl[:m] = self._xl[cols]
         for name in ("_ids", "_seen", "_born"):
             a = getattr(self, name)
             a[:ks.size] = a[ks]
