@@ -237,3 +237,17 @@ def test_runs_made_by_other_code_are_flagged_on_resume(tmp_path):
     (out / "runs" / f"{k}.json").write_text(json.dumps(rec))
     rep = sw.run_sweep(plan, out, SerialEngine())
     assert (rep.n_skipped, rep.n_stale, rep.n_done) == (3, 1, 0)
+
+
+def test_pool_started_early_runs_then_aborts_without_waiting():
+    # the CLI starts workers while it plans; an error in planning aborts them
+    import time
+    eng = PoolEngine(2)
+    eng.start()
+    assert sorted(r for _, r in eng.map_unordered(abs, [-3, 1, -2])) == [1, 2, 3]
+    eng.close()
+    eng = PoolEngine(2)
+    eng.start()
+    t0 = time.perf_counter()
+    eng.abort()
+    assert time.perf_counter() - t0 < 0.5 and eng._ex is None

@@ -58,13 +58,34 @@ def command(scenario, seeds, sets, grid, kind, workers, scheduler, out_dir, save
           --set "slam.gate_prob=[0.95,0.99]" --out results/assoc
       slamnav sweep --seeds 0:100 --scheduler tcp://10.0.0.5:8786 --out results/big
     """
+    from ..experiments import sweep as sw
+    from ..experiments.engines import make_engine
+
+    scenario = scenario or DEFAULT_SCENARIO[kind]
+    engine = None
+    if not dry_run and scheduler is None and workers != 1:
+        engine = make_engine(workers=workers)
+        engine.start()          # local workers import while the sweep is planned
+    try:
+        plan = sw.build_plan(scenario, seeds, sets=sets, grid=grid, kind=kind, save=save_runs)
+    except BaseException:
+        if engine is not None:
+            engine.abort()
+        raise
+    try:
+        return _run(plan, engine, workers, scheduler, kind, out_dir, progress, dry_run, prob,
+                    figures)
+    finally:
+        if engine is not None:
+            engine.close()
+
+
+def _run(plan, engine, workers, scheduler, kind, out_dir, progress, dry_run, prob, figures):
     import sys
     from pathlib import Path
 
     from ..experiments import sweep as sw
 
-    scenario = scenario or DEFAULT_SCENARIO[kind]
-    plan = sw.build_plan(scenario, seeds, sets=sets, grid=grid, kind=kind, save=save_runs)
     out = Path(out_dir)
     n_combos = len(plan.specs) // max(1, len(plan.seeds))
     done = sum(sw.is_done(out, s.key) for s in plan.specs)
@@ -75,7 +96,9 @@ def command(scenario, seeds, sets, grid, kind, workers, scheduler, out_dir, save
         return 0
     if progress is None:
         progress = sys.stderr.isatty()
-    report = sw.run_sweep(plan, out, workers=workers, scheduler=scheduler, progress=progress)
+    # engine None (serial, Dask): run_sweep makes it, only if something is left to run
+    report = sw.run_sweep(plan, out, engine=engine, workers=workers, scheduler=scheduler,
+                          progress=progress)
     written = [out / "runs.csv"]
     from ..experiments.summary import summarize
     written += summarize(plan, out, figures=figures)

@@ -72,6 +72,10 @@ def pool_worker_init(preload: tuple = ()) -> None:
     atexit.register(_skip_teardown)
 
 
+def _noop() -> None:
+    """A task that does nothing (starts the pool's workers)."""
+
+
 @contextlib.contextmanager
 def one_thread():
     """Context: BLAS limited to one thread here, restored afterwards."""
@@ -94,6 +98,14 @@ class Engine:
                       ) -> Iterator[tuple[int, Any]]:
         """Yield ``(i, fn(tasks[i]))`` for every task, in completion order."""
         raise NotImplementedError
+
+    def start(self) -> None:
+        """Begin starting workers now (in the background), e.g. while a sweep is
+        being planned; :meth:`map_unordered` starts them anyway."""
+
+    def abort(self) -> None:
+        """Release workers without waiting for them (an error before any run)."""
+        self.close()
 
     def close(self) -> None:
         """Release workers or connections."""
@@ -154,6 +166,14 @@ class PoolEngine(Engine):
         if self._ex is not None:
             self._ex.shutdown(wait=False, cancel_futures=True)
             self._ex = None
+
+    def start(self):
+        # the first submit spawns every worker (spawn context); they import while
+        # the caller plans
+        self._executor().submit(_noop)
+
+    def abort(self):
+        self._drop()
 
     def map_unordered(self, fn, tasks):
         queue = deque(range(len(tasks)))
