@@ -3,19 +3,27 @@
 GIF through Pillow (a dependency of matplotlib) from frames blitted on an Agg canvas:
 the static layers (world, axes, legend) are drawn once and each frame redraws only the
 moving artists, which is many times faster than ``PillowWriter``'s full redraw per
-frame. MP4 through matplotlib's ``FFMpegWriter`` only when ``ffmpeg`` is on the PATH.
-Object API only (no pyplot, no backend switching); files are written atomically.
+frame. MP4 (H.264, yuv420p, BT.709, ``+faststart``) from the same RGB frames piped to
+``ffmpeg``/libx264 when ``ffmpeg`` is on the PATH; the frames are padded by one edge
+pixel to even width and height (libx264 with 4:2:0 needs them even). The encode is
+reproducible: one x264 thread, ``+bitexact``, no copied metadata, so the same frames and
+the same ffmpeg give the same bytes. Object API only (no pyplot, no backend switching);
+files are written atomically (a temporary name in the same folder, then ``os.replace``).
 """
 
 from __future__ import annotations
 
+import contextlib
+import os
 import shutil
+import subprocess
 import tempfile
+import warnings
 from pathlib import Path
 
 import numpy as np
 
-from ..io.atomic import atomic_open, write_bytes
+from ..io.atomic import atomic_open
 
 __all__ = ["frame_indices", "ellipse_polylines", "write_animation", "have_ffmpeg"]
 
@@ -23,6 +31,98 @@ __all__ = ["frame_indices", "ellipse_polylines", "write_animation", "have_ffmpeg
 def have_ffmpeg() -> bool:
     """``ffmpeg`` is on the PATH (MP4 output possible)."""
     return shutil.which("ffmpeg") is not None
+
+
+def _ffmpeg_args(ffmpeg: str, out, width: int, height: int, fps: int, title: str) -> list:
+    """The ffmpeg command line: raw RGB24 frames on stdin → H.264 MP4 at ``out``."""
+    return [ffmpeg, "-hide_banner", "-loglevel", "error", "-y",
+            "-f", "rawvideo", "-pix_fmt", "rgb24", "-s", f"{width}x{height}",
+            "-framerate", str(int(fps)), "-i", "pipe:0", "-an",
+            "-vf", "scale=out_color_matrix=bt709:out_range=tv,format=yuv420p",
+            "-c:v", "libx264", "-preset", "medium", "-crf", "20", "-threads", "1",
+            "-pix_fmt", "yuv420p", "-colorspace", "bt709", "-color_primaries", "bt709",
+            "-color_trc", "bt709", "-color_range", "tv",
+            "-map_metadata", "-1", "-metadata", f"title={title}",
+            "-fflags", "+bitexact", "-flags:v", "+bitexact", "-movflags", "+faststart",
+            "-f", "mp4", str(out)]
+
+
+class _Mp4Pipe:
+    """An ffmpeg process encoding RGB frames into a temporary file next to ``path``.
+
+    :meth:`write` feeds one (h, w, 3) uint8 frame; :meth:`finish` waits for ffmpeg and
+    renames the file into place, returning ``None`` or the reason it failed (the
+    temporary file is then removed); :meth:`abort` stops everything.
+    """
+
+    def __init__(self, path: Path, width: int, height: int, fps: int, title: str):
+        self.path = path
+        self.pad = (height % 2, width % 2)
+        self.error = None
+        self.proc = None
+        self._log = tempfile.TemporaryFile()
+        fd, self.tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp",
+                                        dir=path.parent)
+        os.close(fd)
+        ffmpeg = shutil.which("ffmpeg")
+        if ffmpeg is None:
+            self.error = "ffmpeg not on PATH"
+            return
+        args = _ffmpeg_args(ffmpeg, self.tmp, width + self.pad[1], height + self.pad[0],
+                            fps, title)
+        try:
+            self.proc = subprocess.Popen(args, stdin=subprocess.PIPE,
+                                         stdout=subprocess.DEVNULL, stderr=self._log)
+        except OSError as exc:
+            self.error = f"ffmpeg could not be started: {exc}"
+
+    def write(self, rgb: np.ndarray) -> None:
+        if self.error is not None:
+            return
+        if any(self.pad):
+            rgb = np.pad(rgb, ((0, self.pad[0]), (0, self.pad[1]), (0, 0)), mode="edge")
+        try:
+            self.proc.stdin.write(np.ascontiguousarray(rgb, np.uint8).tobytes())
+        except OSError:  # BrokenPipeError: ffmpeg exited; finish() reports why
+            self.error = "ffmpeg stopped reading frames"
+
+    def _stderr(self) -> str:
+        self._log.seek(0)
+        text = self._log.read().decode("utf-8", "replace").strip()
+        self._log.close()
+        return text[-2000:]
+
+    def finish(self) -> str | None:
+        if self.proc is not None:
+            with contextlib.suppress(OSError):
+                self.proc.stdin.close()
+            rc = self.proc.wait()
+            if rc != 0:
+                self.error = f"ffmpeg exited with status {rc}: {self._stderr() or '-'}"
+        if self.error is None:
+            try:
+                with open(self.tmp, "rb+") as fh:
+                    os.fsync(fh.fileno())
+                mask = os.umask(0)
+                os.umask(mask)
+                os.chmod(self.tmp, 0o666 & ~mask)
+                os.replace(self.tmp, self.path)
+            except OSError as exc:
+                self.error = f"the MP4 could not be moved into place: {exc}"
+        if not self._log.closed:
+            self._log.close()
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(self.tmp)
+        return self.error
+
+    def abort(self) -> None:
+        if self.proc is not None and self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait()
+        if not self._log.closed:
+            self._log.close()
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(self.tmp)
 
 
 def frame_indices(n: int, frames: int) -> np.ndarray:
@@ -87,14 +187,20 @@ def write_animation(path, *, world, times, true_poses, est_poses, snapshots=(),
     frames, fps, dpi : int
     title : str
     mp4 : bool, optional
-        Also write ``path.with_suffix('.mp4')``; default: when ffmpeg is present.
+        Also write ``path.with_suffix('.mp4')`` (H.264, yuv420p, the GIF's frames padded
+        to even width and height); default: when ffmpeg is on the PATH. When the encode
+        fails, ``True`` raises and the default warns (the GIF is written either way).
 
     Returns
     -------
     list of Path
         The files written.
+
+    Raises
+    ------
+    RuntimeError
+        ``mp4=True`` and ffmpeg is missing or failed.
     """
-    from matplotlib.animation import FFMpegWriter
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.collections import LineCollection
     from matplotlib.figure import Figure
@@ -103,6 +209,8 @@ def write_animation(path, *, world, times, true_poses, est_poses, snapshots=(),
     from ..viz.world import plot_world
 
     path = Path(path)
+    mp4_path = path.with_suffix(".mp4")
+    want_mp4 = have_ffmpeg() if mp4 is None else bool(mp4)
     times = np.asarray(times, float)
     tp = np.asarray(true_poses, float).reshape(-1, 3)
     ep = np.asarray(est_poses, float).reshape(-1, 3)
@@ -175,30 +283,38 @@ def write_animation(path, *, world, times, true_poses, est_poses, snapshots=(),
         a.set_animated(True)
     canvas.draw()
     background = canvas.copy_from_bbox(fig.bbox)
+    height, width = np.asarray(canvas.buffer_rgba()).shape[:2]  # the frames' pixels
+    pipe = None
+    if want_mp4:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        pipe = _Mp4Pipe(mp4_path, width, height, fps, title)
     images = []
-    for k in idx:
-        canvas.restore_region(background)
-        draw(int(k))
-        for a in dynamic:
-            ax.draw_artist(a)
-        rgb = np.asarray(canvas.buffer_rgba())[..., :3].copy()
-        images.append(Image.fromarray(rgb).quantize(colors=64, method=Image.Quantize.MEDIANCUT,
-                                                    dither=Image.Dither.NONE))
-    written = []
-    with atomic_open(path, "wb") as fh:
-        images[0].save(fh, format="GIF", save_all=True, append_images=images[1:],
-                       duration=max(1, round(1000 / fps)), loop=0)
-    written.append(path)
-    if mp4 if mp4 is not None else have_ffmpeg():
-        for a in dynamic:
-            a.set_animated(False)
-        with tempfile.TemporaryDirectory(prefix=".anim-", dir=path.parent) as tmp:
-            mp = Path(tmp) / "a.mp4"
-            mw = FFMpegWriter(fps=fps, metadata={"title": title})
-            with mw.saving(fig, str(mp), dpi):
-                for k in idx:
-                    draw(int(k))
-                    mw.grab_frame()
-            write_bytes(path.with_suffix(".mp4"), mp.read_bytes())
-        written.append(path.with_suffix(".mp4"))
+    try:
+        for k in idx:
+            canvas.restore_region(background)
+            draw(int(k))
+            for a in dynamic:
+                ax.draw_artist(a)
+            rgb = np.asarray(canvas.buffer_rgba())[..., :3].copy()
+            if pipe is not None:
+                pipe.write(rgb)
+            images.append(Image.fromarray(rgb).quantize(
+                colors=64, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE))
+        written = []
+        with atomic_open(path, "wb") as fh:
+            images[0].save(fh, format="GIF", save_all=True, append_images=images[1:],
+                           duration=max(1, round(1000 / fps)), loop=0)
+        written.append(path)
+    except BaseException:
+        if pipe is not None:
+            pipe.abort()
+        raise
+    if pipe is not None:
+        error = pipe.finish()
+        if error is None:
+            written.append(mp4_path)
+        elif mp4:
+            raise RuntimeError(f"{mp4_path}: {error}")
+        else:
+            warnings.warn(f"{mp4_path} not written: {error}", RuntimeWarning, stacklevel=2)
     return written
