@@ -15,8 +15,12 @@ from functools import lru_cache
 import numpy as np
 
 from ..geometry import wrap_angle
+from . import _jcbb
 
 __all__ = ["nearest_neighbour", "jcbb", "chi2_quantile"]
+
+# the compiled search (numba), None: the Python one; tests swap it
+_compiled = _jcbb.jcbb_nb if _jcbb.HAVE_NUMBA else None
 
 
 @lru_cache(maxsize=512)
@@ -100,7 +104,7 @@ def jcbb(z, zp, C, R, d2, gate: float, prob: float, cand, max_nodes: int = 5000)
     zp : ndarray, shape (c, 2)
         Predicted measurements of the candidate landmarks.
     C : ndarray, shape (2c, 2c)
-        H P Hᵀ over the candidates (joint, with their cross-covariances).
+        H P Hᵀ over the candidates (joint, with their cross-covariances); symmetric.
     R : ndarray, shape (2, 2)
         Measurement noise of one observation.
     d2 : ndarray, shape (k, c)
@@ -118,7 +122,48 @@ def jcbb(z, zp, C, R, d2, gate: float, prob: float, cand, max_nodes: int = 5000)
     -------
     ndarray, shape (k,) int
         Landmark index per observation, −1 when unpaired.
+
+    Notes
+    -----
+    With numba the search is the compiled twin in :mod:`._jcbb` (same order, budget
+    and tie-breaking; the joint NIS agree to rounding), else :func:`_jcbb_python`.
     """
+    if _compiled is None:
+        return _jcbb_python(z, zp, C, R, d2, gate, prob, cand, max_nodes)
+    # the filter's arrays go as they are (dtype and layout checks would cost a quarter
+    # of the search; numba compiles for what it gets), only non-arrays are converted
+    nd = np.ndarray
+    if not (type(z) is nd and type(zp) is nd and type(C) is nd and type(R) is nd
+            and type(d2) is nd and type(cand) is nd):
+        z, zp, C, R, d2 = (np.asarray(a, dtype=np.float64) for a in (z, zp, C, R, d2))
+        cand = np.asarray(cand, dtype=np.int64)
+    chi2 = _chi2_table(float(prob), z.shape[0])
+    gate, max_nodes = float(gate), int(max_nodes)
+    out, ok = _compiled(z, zp, C, R, d2, gate, chi2, cand, max_nodes)
+    if ok:
+        return out
+    # tied d² in a row: take the candidate order from numpy's argsort, as the reference
+    opts, nopt, tied = _jcbb.options_nb(d2, gate)
+    for i in np.flatnonzero(tied):
+        js = np.flatnonzero(d2[i] < gate)
+        opts[i, :js.size] = js[np.argsort(d2[i, js])]
+    return _jcbb.jcbb_opts_nb(z, zp, C, R, opts, nopt, chi2, cand, max_nodes)
+
+
+@lru_cache(maxsize=64)
+def _chi2_gates(prob: float, k: int) -> tuple:
+    """Joint gates χ²(2p, prob) for p = 1..k (index p − 1)."""
+    return tuple(chi2_quantile(prob, 2 * p) for p in range(1, k + 1))
+
+
+@lru_cache(maxsize=64)
+def _chi2_table(prob: float, k: int):
+    """The joint gates as an array indexed by p (entry 0 unused), for the compiled search."""
+    return np.array((0.0,) + _chi2_gates(prob, k))
+
+
+def _jcbb_python(z, zp, C, R, d2, gate, prob, cand, max_nodes):
+    """Reference/fallback search of :func:`jcbb` (same parameters and result)."""
     k = z.shape[0]
     compat = d2 < gate
     if (compat.sum(axis=1) <= 1).all() and (compat.sum(axis=0) <= 1).all():
@@ -131,57 +176,73 @@ def jcbb(z, zp, C, R, d2, gate: float, prob: float, cand, max_nodes: int = 5000)
         if _joint_nis(z, zp, C, R, rows, cols) < chi2_quantile(prob, 2 * rows.size):
             out[rows] = np.asarray(cand)[cols]
             return out
-    options = []
+    options, nus = [], []
     for i in range(k):
         js = np.flatnonzero(d2[i] < gate)
-        options.append(js[np.argsort(d2[i, js])].tolist())
+        js = js[np.argsort(d2[i, js])].tolist()
+        options.append(js)
+        # innovations once per compatible pair, not once per node
+        nus.append([_nu(z, zp, i, j) for j in js])
     # observations with candidates first, the most constrained first
     order = sorted(range(k), key=lambda i: (len(options[i]) == 0, len(options[i])))
-    best = {"pairs": [], "nis": np.inf, "count": 0}
-    nodes = [0]
+    gates = _chi2_gates(float(prob), k)
+    # the current hypothesis: its Cholesky factor of S and whitened innovation, pairing
+    # q in rows 2q, 2q + 1 (a child appends two rows, a sibling overwrites them)
+    L = np.zeros((2 * k, 2 * k))
+    y = np.zeros(2 * k)
+    idx = []                                 # rows of C of the paired candidates
+    pairs = []
+    used = [False] * (zp.shape[0])
+    best_pairs, best_nis, best_count = [], np.inf, 0
+    nodes = 0
 
-    def nu_of(i, j):
-        v = z[i] - zp[j]
-        return np.array([v[0], wrap_angle(v[1])])
-
-    def rec(depth, pairs, L, y, nis, used):
-        nodes[0] += 1
-        if depth == k or nodes[0] > max_nodes:
-            p = len(pairs)
-            if p > best["count"] or (p == best["count"] and p > 0 and nis < best["nis"]):
-                best.update(pairs=list(pairs), nis=nis, count=p)
+    def rec(depth, p, nis):
+        nonlocal nodes, best_pairs, best_nis, best_count
+        nodes += 1
+        if depth == k or nodes > max_nodes:
+            if p > best_count or (p == best_count and p > 0 and nis < best_nis):
+                best_pairs, best_nis, best_count = list(pairs), nis, p
             return
         i = order[depth]
-        remaining = k - depth - 1
-        for j in options[i]:
-            if j in used:
+        for j, nu in zip(options[i], nus[i]):
+            if used[j]:
                 continue
-            ext = _extend(L, y, pairs, j, nu_of(i, j), C, R)
-            if ext is None:
+            nis2 = _extend(L, y, idx, p, j, nu, C, R)
+            if nis2 is None:
                 continue
-            L2, y2, nis2 = ext
-            if nis2 < chi2_quantile(prob, 2 * (len(pairs) + 1)):
+            if nis2 < gates[p]:
                 pairs.append((i, j))
-                used.add(j)
-                rec(depth + 1, pairs, L2, y2, nis2, used)
-                used.discard(j)
+                idx.extend((2 * j, 2 * j + 1))
+                used[j] = True
+                rec(depth + 1, p + 1, nis2)
+                used[j] = False
+                del idx[-2:]
                 pairs.pop()
-                if nodes[0] > max_nodes:
+                if nodes > max_nodes:
                     return
         # the star node: leave observation i unpaired, if that can still win
-        if len(pairs) + remaining >= best["count"]:
-            rec(depth + 1, pairs, L, y, nis, used)
+        if p + k - depth - 1 >= best_count:
+            rec(depth + 1, p, nis)
 
-    rec(0, [], np.zeros((0, 0)), np.zeros(0), 0.0, set())
+    rec(0, 0, 0.0)
     out = np.full(k, -1, dtype=np.int64)
-    for i, j in best["pairs"]:
+    for i, j in best_pairs:
         out[i] = int(cand[j])
     return out
 
 
-def _extend(L, y, pairs, j, nu, C, R):
-    """Grow the Cholesky factor of the joint S by one pairing; return (L, y, NIS)."""
-    p = len(pairs)
+def _nu(z, zp, i, j):
+    v = z[i] - zp[j]
+    return np.array([v[0], wrap_angle(v[1])])
+
+
+def _extend(L, y, idx, p, j, nu, C, R):
+    """Grow the Cholesky factor of the joint S by one pairing, in place.
+
+    Writes rows 2p, 2p + 1 of ``L`` (2k, 2k) and ``y`` (2k,) for candidate ``j`` with
+    innovation ``nu``, the p pairings before it in C's rows ``idx``; returns the joint
+    NIS, or None when S is not positive definite.
+    """
     jj = slice(2 * j, 2 * j + 2)
     D = C[jj, jj] + R
     if p == 0:
@@ -190,22 +251,23 @@ def _extend(L, y, pairs, j, nu, C, R):
         except np.linalg.LinAlgError:
             return None
         yn = np.linalg.solve(Ln, nu)
-        return Ln, yn, float(yn @ yn)
-    idx = np.array([[2 * b, 2 * b + 1] for _, b in pairs]).ravel()
+        L[:2, :2] = Ln
+        y[:2] = yn
+        return float(yn @ yn)
+    m = 2 * p
     B = C[idx, jj]                                    # (2p, 2) cross block
-    l = np.linalg.solve(L, B)                         # L⁻¹ B
+    l = np.linalg.solve(L[:m, :m], B)                 # L⁻¹ B
     M = D - l.T @ l
     try:
         Lm = np.linalg.cholesky(M)
     except np.linalg.LinAlgError:
         return None
-    ym = np.linalg.solve(Lm, nu - l.T @ y)
-    Ln = np.zeros((2 * p + 2, 2 * p + 2))
-    Ln[:2 * p, :2 * p] = L
-    Ln[2 * p:, :2 * p] = l.T
-    Ln[2 * p:, 2 * p:] = Lm
-    yn = np.concatenate([y, ym])
-    return Ln, yn, float(yn @ yn)
+    ym = np.linalg.solve(Lm, nu - l.T @ y[:m])
+    L[m:m + 2, :m] = l.T
+    L[m:m + 2, m:m + 2] = Lm
+    y[m:m + 2] = ym
+    yn = y[:m + 2]
+    return float(yn @ yn)
 
 
 def _joint_nis(z, zp, C, R, rows, cols) -> float:
