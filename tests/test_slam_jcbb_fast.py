@@ -16,7 +16,7 @@ import pytest
 from slamnav.config.scenario import load_scenario
 from slamnav.config.slam import SlamSettings
 from slamnav.simulation.run import simulate
-from slamnav.slam import _jcbb, association, run_slam
+from slamnav.slam import _jcbb, _kernels, association, run_slam
 from slamnav.slam.association import _jcbb_python, jcbb
 
 HAVE_NB = association._compiled is not None
@@ -208,9 +208,11 @@ def test_filter_runs_agree_with_and_without_the_compiled_search(monkeypatch, see
         return compiled(z, zp, C, R, d2, gate, *rest)
 
     with monkeypatch.context() as mp:
+        mp.setattr(association, "_fused", None)       # the two-step path: search only
         mp.setattr(association, "_compiled", spy)
         a = run_slam(recs, SlamSettings(association="jcbb"))
     with monkeypatch.context() as mp:
+        mp.setattr(association, "_fused", None)
         mp.setattr(association, "_compiled", None)
         b = run_slam(recs, SlamSettings(association="jcbb"))
     assert calls["n"] > 100 and calls["ambiguous"] > 10
@@ -233,3 +235,135 @@ def test_no_numba_env_selects_the_python_search():
     r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
                        timeout=120)
     assert r.returncode == 0, r.stderr
+
+
+# --- the fused scan (_jcbb.jcbb_scan_nb via association.jcbb_scan) --------------------
+
+def _two_step(z, zp, d2, Hx, Hm, P, R, gate, prob, max_nodes):
+    # EkfSlam._jcbb's numpy glue, as it was before the fused call
+    cand = np.flatnonzero((d2 < gate).any(axis=0))
+    if cand.size == 0:
+        return np.full(z.shape[0], -1)
+    C = _kernels.joint_cov(P, cand, np.ascontiguousarray(Hx[cand]),
+                           np.ascontiguousarray(Hm[cand]))
+    return jcbb(z, zp[cand], C, R, d2[:, cand], gate, prob, cand, max_nodes)
+
+
+def _scan_state(rng, ties=False):
+    """Filter-like per-scan arrays over n landmarks: (z, zp, d2, Hx, Hm, P, R)."""
+    n = int(rng.integers(0, 14))
+    k = int(rng.integers(2, 13))
+    N = 3 + 2 * n
+    cap = N + int(rng.integers(0, 5))
+    G = rng.normal(0, rng.uniform(0.05, 0.4), (N, N))
+    A = G @ G.T + 1e-4 * np.eye(N)
+    P = rng.normal(0, 10, (cap, cap))             # junk below the diagonal: never read
+    iu = np.triu_indices(N)
+    P[iu] = A[iu]
+    Hm = rng.normal(0, 1, (n, 2, 2))
+    Hx = np.concatenate([-Hm, rng.normal(0, 1, (n, 2, 1))], axis=2)
+    R = np.diag([rng.uniform(1e-3, 0.05), rng.uniform(1e-5, 1e-3)])
+    zp = np.column_stack([rng.uniform(0.5, 3, n), rng.uniform(-3, 3, n)])
+    src = rng.integers(0, max(n, 1), k)
+    z = (zp[src] if n else np.zeros((k, 2))) + rng.normal(0, 0.1, (k, 2))
+    if ties:
+        d2 = rng.integers(0, 12, (k, n)).astype(float)
+    else:
+        S = np.empty((n, 2, 2))
+        for j in range(n):
+            H = np.zeros((2, N))
+            H[:, :3] = Hx[j]
+            H[:, 3 + 2 * j:5 + 2 * j] = Hm[j]
+            S[j] = H @ A @ H.T + R
+        d2 = _kernels.mahal_matrix_numpy(z, zp, S)
+        d2 = d2 * rng.choice([1.0, 1e-2])          # sometimes everything compatible
+    return z, zp, np.ascontiguousarray(d2), Hx, Hm, P, R
+
+
+def test_joint_cov_nb_is_shared_not_copied():
+    assert _kernels.joint_cov_nb is _jcbb.joint_cov_nb
+    assert _kernels.joint_cov is _jcbb.joint_cov_nb
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_fused_scan_matches_the_two_step_path(seed):
+    rng = np.random.default_rng(300 + seed)
+    tied = paired = 0
+    for _ in range(300):
+        ties = rng.random() < 0.25
+        s = _scan_state(rng, ties)
+        prob = float(rng.choice([0.95, 0.99, 0.9999]))
+        max_nodes = int(rng.choice([1, 4, 20, 5000]))
+        ref = _two_step(*s, GATE, prob, max_nodes)
+        out = association.jcbb_scan(*s, GATE, prob, max_nodes)
+        if out is None:                            # declined only on tied d²
+            tied += 1
+            z, zp, d2 = s[:3]
+            cand = np.flatnonzero((d2 < GATE).any(axis=0))
+            assert _jcbb.options_nb(np.ascontiguousarray(d2[:, cand]), GATE)[2].any()
+            continue
+        assert out.dtype == np.int64
+        assert np.array_equal(out, ref), (out, ref)
+        paired += bool((out >= 0).any())
+    assert paired > 100 and 10 < tied < 150
+
+
+def _clutter_records(seed):
+    sc = load_scenario("small-loop", {
+        "world.n": 40, "world.min_separation_m": 0.3, "sensor.sigma_range_m": 0.15,
+        "sensor.sigma_bearing_rad": 0.05, "sensor.max_range_m": 3.0,
+        "sensor.fov_rad": 2.0, "sensor.false_alarms_per_scan": 2.0, "duration_s": 30.0})
+    return simulate(sc, seed=seed).records
+
+
+@pytest.mark.parametrize("seed", [5, 6])
+def test_fused_scan_in_the_filter_matches_the_two_step_path(monkeypatch, seed):
+    # every scan of a cluttered run: the fused call against the two-step path on the
+    # same filter state, at several node budgets; then whole runs with and without it
+    recs = _clutter_records(seed)
+    fused = association._fused
+    calls = {"n": 0, "ambiguous": 0}
+
+    def spy(z, zp, d2, Hx, Hm, P, R, gate, chi2, max_nodes):
+        calls["n"] += 1
+        m = d2 < gate
+        calls["ambiguous"] += bool((m.sum(1) > 1).any() or (m.sum(0) > 1).any())
+        prob = SlamSettings().gate_prob
+        for mn in (1, 3, 10, max_nodes):
+            out, ok = fused(z, zp, d2, Hx, Hm, P, R, gate, chi2, mn)
+            ref = _two_step(z, zp, d2, Hx, Hm, P, R, gate, prob, mn)
+            assert ok and np.array_equal(out, ref), (mn, out, ref)
+        return fused(z, zp, d2, Hx, Hm, P, R, gate, chi2, max_nodes)
+
+    with monkeypatch.context() as mp:
+        mp.setattr(association, "_fused", spy)
+        a = run_slam(recs, SlamSettings(association="jcbb"))
+    with monkeypatch.context() as mp:
+        mp.setattr(association, "_fused", None)
+        b = run_slam(recs, SlamSettings(association="jcbb"))
+    assert calls["n"] > 100 and calls["ambiguous"] > 100
+    assert a.counts == b.counts and a.counts["jcbb_fallback"] == 0
+    assert np.array_equal(a.map_ids, b.map_ids)
+    assert np.array_equal(a.full_state, b.full_state)   # bit for bit: same C, same search
+    assert np.array_equal(a.full_cov, b.full_cov)
+
+
+def test_fused_scan_ties_take_the_two_step_path(monkeypatch):
+    # a tie reported by the fused call: EkfSlam must fall back and still associate
+    recs = _clutter_records(5)
+    fused = association._fused
+    seen = {"n": 0}
+
+    def tie(*args):
+        seen["n"] += 1
+        fused(*args)
+        return np.empty(0, dtype=np.int64), False
+
+    with monkeypatch.context() as mp:
+        mp.setattr(association, "_fused", tie)
+        a = run_slam(recs, SlamSettings(association="jcbb"))
+    b = run_slam(recs, SlamSettings(association="jcbb"))
+    assert seen["n"] > 100
+    assert a.counts == b.counts
+    assert np.array_equal(a.full_state, b.full_state)
+    assert np.array_equal(a.full_cov, b.full_cov)

@@ -16,6 +16,12 @@ reference's) is not stable on ties, so when a row has equal d² among its compat
 candidates, :func:`jcbb_nb` reports it and the caller builds the options with numpy
 and calls :func:`jcbb_opts_nb`.
 
+:func:`jcbb_scan_nb` fuses the filter's per-scan glue (candidate selection, gathers,
+C = H P Hᵀ by :func:`joint_cov_nb`) with the search: one call instead of ~20 µs of
+numpy and three dispatches. ``joint_cov_nb`` lives here, not in ``_kernels`` (which
+re-exports it): numba's on-disk cache does not see edits to a compiled callee in
+another file, so compiled functions here call only compiled functions from here.
+
 Without numba (or with ``SLAMNAV_NO_NUMBA=1``) ``HAVE_NUMBA`` is False and the
 functions here are plain (slow) Python; ``association`` then uses its own search.
 """
@@ -27,7 +33,8 @@ import os
 
 import numpy as np
 
-__all__ = ["HAVE_NUMBA", "jcbb_nb", "jcbb_opts_nb", "options_nb"]
+__all__ = ["HAVE_NUMBA", "jcbb_nb", "jcbb_opts_nb", "options_nb", "joint_cov_nb",
+           "jcbb_scan_nb"]
 
 try:  # numba is optional (extra "fast"), as in _kernels
     if os.environ.get("SLAMNAV_NO_NUMBA", "") not in ("", "0"):
@@ -281,3 +288,88 @@ def jcbb_nb(z, zp, C, R, d2, gate, chi2, cand, max_nodes):  # pragma: no cover
         if tied[i]:
             return np.empty(0, dtype=np.int64), False
     return jcbb_opts_nb(z, zp, C, R, opts, nopt, chi2, cand, max_nodes), True
+
+
+@_jit
+def joint_cov_nb(P, cand, Hx, Hm):  # pragma: no cover - compiled
+    """C = H P Hᵀ (2c, 2c) over landmarks ``cand`` (ascending), from P's upper triangle;
+    the compiled twin of ``_kernels.joint_cov_numpy`` (re-exported there)."""
+    c = cand.size
+    nc = 3 + 2 * c
+    cols = np.empty(nc, dtype=np.int64)
+    cols[0], cols[1], cols[2] = 0, 1, 2
+    for q in range(c):
+        cols[3 + 2 * q] = 3 + 2 * cand[q]
+        cols[4 + 2 * q] = 4 + 2 * cand[q]
+    Ps = np.empty((nc, nc))
+    for a in range(nc):
+        for b in range(a, nc):
+            v = P[cols[a], cols[b]]
+            Ps[a, b] = v
+            Ps[b, a] = v
+    T = np.empty((nc, 2 * c))                   # Psub Hᵀ, five columns per row
+    for r in range(nc):
+        r0, r1, r2 = Ps[r, 0], Ps[r, 1], Ps[r, 2]
+        for q in range(c):
+            m0, m1 = Ps[r, 3 + 2 * q], Ps[r, 4 + 2 * q]
+            for u in range(2):
+                T[r, 2 * q + u] = (r0 * Hx[q, u, 0] + r1 * Hx[q, u, 1] + r2 * Hx[q, u, 2]
+                                   + m0 * Hm[q, u, 0] + m1 * Hm[q, u, 1])
+    C = np.empty((2 * c, 2 * c))
+    for q in range(c):
+        for u in range(2):
+            for b in range(2 * c):
+                C[2 * q + u, b] = (Hx[q, u, 0] * T[0, b] + Hx[q, u, 1] * T[1, b]
+                                   + Hx[q, u, 2] * T[2, b] + Hm[q, u, 0] * T[3 + 2 * q, b]
+                                   + Hm[q, u, 1] * T[4 + 2 * q, b])
+    for a in range(2 * c):
+        for b in range(a):
+            v = 0.5 * (C[a, b] + C[b, a])
+            C[a, b] = v
+            C[b, a] = v
+    return C
+
+
+@_jit
+def jcbb_scan_nb(z, zp, d2, Hx, Hm, P, R, gate, chi2, max_nodes):  # pragma: no cover
+    """One scan's JCBB from the filter's per-landmark arrays, in one call.
+
+    z (k, 2), zp (n, 2), d2 (k, n), Hx (n, 2, 3), Hm (n, 2, 2) over all n landmarks, P
+    the covariance buffer (upper triangle read). The candidates are the landmarks
+    individually compatible with some observation (ascending); their gathers, C (by
+    :func:`joint_cov_nb`) and :func:`jcbb_nb` follow. Returns ``(out, True)`` with the
+    landmark index per observation (−1 unpaired), or ``(·, False)`` on tied d² (the
+    caller then takes the two-step path, which orders those rows as numpy does).
+    """
+    k, n = d2.shape
+    keep = np.zeros(n, dtype=np.bool_)
+    c = 0
+    for j in range(n):
+        for i in range(k):
+            if d2[i, j] < gate:              # NaN is never compatible, as in numpy
+                keep[j] = True
+                c += 1
+                break
+    if c == 0:
+        return np.full(k, -1, dtype=np.int64), True
+    cand = np.empty(c, dtype=np.int64)
+    zpc = np.empty((c, 2))
+    d2c = np.empty((k, c))
+    Hxc = np.empty((c, 2, 3))
+    Hmc = np.empty((c, 2, 2))
+    q = 0
+    for j in range(n):
+        if keep[j]:
+            cand[q] = j
+            zpc[q, 0] = zp[j, 0]
+            zpc[q, 1] = zp[j, 1]
+            for i in range(k):
+                d2c[i, q] = d2[i, j]
+            for u in range(2):
+                for t in range(3):
+                    Hxc[q, u, t] = Hx[j, u, t]
+                for t in range(2):
+                    Hmc[q, u, t] = Hm[j, u, t]
+            q += 1
+    C = joint_cov_nb(P, cand, Hxc, Hmc)
+    return jcbb_nb(z, zpc, C, R, d2c, gate, chi2, cand, max_nodes)

@@ -319,6 +319,10 @@ except Exception:  # numba missing or broken: the numpy path is always correct
     def _jit(f):
         return f
 
+# joint_cov_nb lives in _jcbb, next to the fused JCBB scan that calls it (numba's
+# cache only sees edits to compiled callees in the caller's own file)
+from ._jcbb import joint_cov_nb  # noqa: E402
+
 # compiled kernels: module-level functions, so numba's on-disk cache can find them
 
 @_jit
@@ -660,44 +664,6 @@ def joint_cov_numpy(P, cand, Hx, Hm):
       + np.arange(2)] = Hm
     C = H @ Psub @ H.T
     return 0.5 * (C + C.T)
-
-
-@_jit
-def joint_cov_nb(P, cand, Hx, Hm):  # pragma: no cover - compiled
-    c = cand.size
-    nc = 3 + 2 * c
-    cols = np.empty(nc, dtype=np.int64)
-    cols[0], cols[1], cols[2] = 0, 1, 2
-    for q in range(c):
-        cols[3 + 2 * q] = 3 + 2 * cand[q]
-        cols[4 + 2 * q] = 4 + 2 * cand[q]
-    Ps = np.empty((nc, nc))
-    for a in range(nc):
-        for b in range(a, nc):
-            v = P[cols[a], cols[b]]
-            Ps[a, b] = v
-            Ps[b, a] = v
-    T = np.empty((nc, 2 * c))                   # Psub Hᵀ, five columns per row
-    for r in range(nc):
-        r0, r1, r2 = Ps[r, 0], Ps[r, 1], Ps[r, 2]
-        for q in range(c):
-            m0, m1 = Ps[r, 3 + 2 * q], Ps[r, 4 + 2 * q]
-            for u in range(2):
-                T[r, 2 * q + u] = (r0 * Hx[q, u, 0] + r1 * Hx[q, u, 1] + r2 * Hx[q, u, 2]
-                                   + m0 * Hm[q, u, 0] + m1 * Hm[q, u, 1])
-    C = np.empty((2 * c, 2 * c))
-    for q in range(c):
-        for u in range(2):
-            for b in range(2 * c):
-                C[2 * q + u, b] = (Hx[q, u, 0] * T[0, b] + Hx[q, u, 1] * T[1, b]
-                                   + Hx[q, u, 2] * T[2, b] + Hm[q, u, 0] * T[3 + 2 * q, b]
-                                   + Hm[q, u, 1] * T[4 + 2 * q, b])
-    for a in range(2 * c):
-        for b in range(a):
-            v = 0.5 * (C[a, b] + C[b, a])
-            C[a, b] = v
-            C[b, a] = v
-    return C
 
 
 @_jit

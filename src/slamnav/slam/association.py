@@ -17,10 +17,12 @@ import numpy as np
 from ..geometry import wrap_angle
 from . import _jcbb
 
-__all__ = ["nearest_neighbour", "jcbb", "chi2_quantile"]
+__all__ = ["nearest_neighbour", "jcbb", "jcbb_scan", "chi2_quantile"]
 
 # the compiled search (numba), None: the Python one; tests swap it
 _compiled = _jcbb.jcbb_nb if _jcbb.HAVE_NUMBA else None
+# the fused per-scan call (candidates, gathers, C and search), None: jcbb_scan declines
+_fused = _jcbb.jcbb_scan_nb if _jcbb.HAVE_NUMBA else None
 
 
 @lru_cache(maxsize=512)
@@ -148,6 +150,23 @@ def jcbb(z, zp, C, R, d2, gate: float, prob: float, cand, max_nodes: int = 5000)
         js = np.flatnonzero(d2[i] < gate)
         opts[i, :js.size] = js[np.argsort(d2[i, js])]
     return _jcbb.jcbb_opts_nb(z, zp, C, R, opts, nopt, chi2, cand, max_nodes)
+
+
+def jcbb_scan(z, zp, d2, Hx, Hm, P, R, gate: float, prob: float, max_nodes: int = 5000):
+    """:func:`jcbb` of one filter scan straight from its per-landmark arrays, compiled.
+
+    z (k, 2), zp (n, 2), d2 (k, n), Hx (n, 2, 3), Hm (n, 2, 2) over all n landmarks; P
+    the covariance (its upper triangle is read, C = H P Hᵀ as ``_kernels.joint_cov``).
+    Returns the landmark index per observation (−1 unpaired), the same as selecting the
+    candidates and calling :func:`jcbb`; or None when there is no compiled path or a row
+    has tied d² — the caller then takes that two-step path.
+    """
+    f = _fused
+    if f is None:
+        return None
+    out, ok = f(z, zp, d2, Hx, Hm, P, R, float(gate),
+                _chi2_table(float(prob), z.shape[0]), int(max_nodes))
+    return out if ok else None
 
 
 @lru_cache(maxsize=64)

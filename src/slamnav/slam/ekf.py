@@ -33,7 +33,7 @@ from ..geometry import wrap_angle
 from ..models.noise import odometry_cov
 from ..types import Odom
 from . import _kernels
-from .association import jcbb, nearest_neighbour
+from .association import jcbb, jcbb_scan, nearest_neighbour
 
 __all__ = ["EkfSlam", "Decision", "DEFAULT_SIGMA_RANGE_M", "DEFAULT_SIGMA_BEARING_RAD"]
 
@@ -437,6 +437,11 @@ class EkfSlam:
 
     def _jcbb(self, zz, zp, d2, Hx, Hm):
         """Joint compatibility over the individually compatible candidates."""
+        # compiled: all of the below in one call (None: no numba, or tied d²)
+        out = jcbb_scan(zz, zp, d2, Hx, Hm, self._P, self.R, self._gate,
+                        self.settings.gate_prob, self.settings.jcbb_max_nodes)
+        if out is not None:
+            return out
         cand = np.flatnonzero((d2 < self._gate).any(axis=0))
         if cand.size == 0:
             return np.full(zz.shape[0], -1)
