@@ -209,6 +209,21 @@ def test_capacity_grows_and_removal_compacts():
     assert d[0].kind == "matched" and d[0].landmark_id == 18
 
 
+def test_fej_keeps_first_estimates_through_growth_updates_and_removal():
+    ekf = EkfSlam(SlamSettings(association="known", initial_capacity=1, fej=True,
+                               initial_pose_std=(0.1, 0.1, 0.1)))
+    z = np.column_stack([np.linspace(1, 5, 9), np.linspace(-1, 1, 9)])
+    ekf.update(0.0, z, list(range(10, 19)))          # grows the buffers 1 -> 16
+    first = dict(zip(ekf.landmark_ids.tolist(), ekf.landmarks()[1].tolist()))
+    ekf.predict(Odom(1.0, np.array([0.2, 0.0, 0.05]), np.diag([1e-3, 1e-3, 1e-3])))
+    ekf.update(1.0, z + 0.05, list(range(10, 19)))   # moves the estimates, not the firsts
+    assert ekf.remove_landmarks([12, 15]) == 2
+    ids = ekf.landmark_ids.tolist()
+    xl = ekf._xl[3:3 + 2 * len(ids)].reshape(-1, 2)
+    assert np.array_equal(xl, np.array([first[i] for i in ids]))
+    assert not np.allclose(ekf.landmarks()[1], xl)    # the estimates did move
+
+
 def test_known_mode_requires_ids_and_drops_unknown():
     ekf = EkfSlam(SlamSettings(association="known"))
     with pytest.raises(Exception, match="ids"):
