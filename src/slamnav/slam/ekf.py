@@ -17,6 +17,9 @@ kept in buffers with spare capacity that double when full.
   Joseph form optional. Batch (one stacked update per time step) or sequential.
 * augmentation (§2.4.2): with ∇g_xr and ∇g_z, O(N).
 * association (§2.4.3): χ²(2) gate, Bailey's second gate, NN or JCBB, or known ids.
+* FEJ option (``fej``): Jacobians at each landmark's first estimate and from the
+  predicted previous position (Huang, Mourikis & Roumeliotis 2008), so the global
+  heading stays unobservable; the same kernels, given a linearisation-point array.
 """
 
 from __future__ import annotations
