@@ -1,4 +1,4 @@
-"""Compiled JCBB (slam/_jcbb.py) against the Python reference search, case by case.
+"""Compiled JCBB (slam/_kernels.py) against the Python reference search, case by case.
 
 The two must give the same assignments: same candidate order (numpy's argsort on
 tied d²), same node budget, same tie-breaking. Random problems come from fixed-seed
@@ -16,7 +16,7 @@ import pytest
 from slamnav.config.scenario import load_scenario
 from slamnav.config.slam import SlamSettings
 from slamnav.simulation.run import simulate
-from slamnav.slam import _jcbb, _kernels, association, run_slam
+from slamnav.slam import _kernels, association, run_slam
 from slamnav.slam.association import _jcbb_python, jcbb
 
 HAVE_NB = association._compiled is not None
@@ -95,7 +95,7 @@ def test_tied_d2_take_numpys_candidate_order():
         P = _problem(rng, ties=True, dup=True)
         z, zp, C, R, d2, gate, prob, cand = P
         chi2 = association._chi2_table(prob, len(z))
-        via_numpy += not _jcbb.jcbb_nb(z, zp, C, R, d2, gate, chi2, cand, 300)[1]
+        via_numpy += not _kernels.jcbb_nb(z, zp, C, R, d2, gate, chi2, cand, 300)[1]
         a, b = _both(P, 300)
         assert np.array_equal(a, b)
     assert via_numpy > 100
@@ -224,8 +224,8 @@ def test_filter_runs_agree_with_and_without_the_compiled_search(monkeypatch, see
 
 def test_no_numba_env_selects_the_python_search():
     code = ("import numpy as np\n"
-            "from slamnav.slam import association, _jcbb, _kernels\n"
-            "assert association._compiled is None and not _jcbb.HAVE_NUMBA\n"
+            "from slamnav.slam import association, _kernels\n"
+            "assert association._compiled is None and not _kernels._HAVE_NUMBA\n"
             "assert _kernels.BACKEND == 'numpy'\n"
             "zp = np.array([[5.0, 0.0], [5.0, 0.3]])\n"
             "out = association.jcbb(zp.copy(), zp, np.eye(4) * 1e-4, np.diag([0.01, 1e-4]),\n"
@@ -237,7 +237,7 @@ def test_no_numba_env_selects_the_python_search():
     assert r.returncode == 0, r.stderr
 
 
-# --- the fused scan (_jcbb.jcbb_scan_nb via association.jcbb_scan) --------------------
+# --- the fused scan (_kernels.jcbb_scan_nb via association.jcbb_scan) --------------------
 
 def _two_step(z, zp, d2, Hx, Hm, P, R, gate, prob, max_nodes):
     # EkfSlam._jcbb's numpy glue, as it was before the fused call
@@ -280,9 +280,9 @@ def _scan_state(rng, ties=False):
     return z, zp, np.ascontiguousarray(d2), Hx, Hm, P, R
 
 
-def test_joint_cov_nb_is_shared_not_copied():
-    assert _kernels.joint_cov_nb is _jcbb.joint_cov_nb
-    assert _kernels.joint_cov is _jcbb.joint_cov_nb
+def test_the_filter_and_the_fused_scan_share_one_joint_cov():
+    # jcbb_scan_nb calls joint_cov_nb; the two-step path must use that same kernel
+    assert _kernels.joint_cov is _kernels.joint_cov_nb
 
 
 @pytest.mark.parametrize("seed", range(3))
@@ -300,7 +300,7 @@ def test_fused_scan_matches_the_two_step_path(seed):
             tied += 1
             z, zp, d2 = s[:3]
             cand = np.flatnonzero((d2 < GATE).any(axis=0))
-            assert _jcbb.options_nb(np.ascontiguousarray(d2[:, cand]), GATE)[2].any()
+            assert _kernels.options_nb(np.ascontiguousarray(d2[:, cand]), GATE)[2].any()
             continue
         assert out.dtype == np.int64
         assert np.array_equal(out, ref), (out, ref)

@@ -15,14 +15,14 @@ from functools import lru_cache
 import numpy as np
 
 from ..geometry import wrap_angle
-from . import _jcbb
+from . import _kernels
 
 __all__ = ["nearest_neighbour", "jcbb", "jcbb_scan", "chi2_quantile"]
 
 # the compiled search (numba), None: the Python one; tests swap it
-_compiled = _jcbb.jcbb_nb if _jcbb.HAVE_NUMBA else None
+_compiled = _kernels.jcbb_nb if _kernels._HAVE_NUMBA else None
 # the fused per-scan call (candidates, gathers, C and search), None: jcbb_scan declines
-_fused = _jcbb.jcbb_scan_nb if _jcbb.HAVE_NUMBA else None
+_fused = _kernels.jcbb_scan_nb if _kernels._HAVE_NUMBA else None
 
 
 @lru_cache(maxsize=512)
@@ -127,7 +127,7 @@ def jcbb(z, zp, C, R, d2, gate: float, prob: float, cand, max_nodes: int = 5000)
 
     Notes
     -----
-    With numba the search is the compiled twin in :mod:`._jcbb` (same order, budget
+    With numba the search is the compiled twin in :mod:`._kernels` (same order, budget
     and tie-breaking; the joint NIS agree to rounding), else :func:`_jcbb_python`.
     """
     if _compiled is None:
@@ -145,11 +145,11 @@ def jcbb(z, zp, C, R, d2, gate: float, prob: float, cand, max_nodes: int = 5000)
     if ok:
         return out
     # tied d² in a row: take the candidate order from numpy's argsort, as the reference
-    opts, nopt, tied = _jcbb.options_nb(d2, gate)
+    opts, nopt, tied = _kernels.options_nb(d2, gate)
     for i in np.flatnonzero(tied):
         js = np.flatnonzero(d2[i] < gate)
         opts[i, :js.size] = js[np.argsort(d2[i, js])]
-    return _jcbb.jcbb_opts_nb(z, zp, C, R, opts, nopt, chi2, cand, max_nodes)
+    return _kernels.jcbb_opts_nb(z, zp, C, R, opts, nopt, chi2, cand, max_nodes)
 
 
 def jcbb_scan(z, zp, d2, Hx, Hm, P, R, gate: float, prob: float, max_nodes: int = 5000):
