@@ -23,13 +23,29 @@ def _umask() -> int:
     return mask
 
 
-@contextlib.contextmanager
-def atomic_open(path: str | Path, mode: str = "w", **kw) -> Iterator:
-    """Open ``path`` for writing through a temporary file renamed on success."""
+def temp_beside(path: str | Path) -> str:
+    """A new empty temporary file in ``path``'s folder (for :func:`publish`), its name."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     os.close(fd)
+    return tmp
+
+
+def publish(tmp: str, path: str | Path, synced: bool = False) -> None:
+    """Move the finished temporary file ``tmp`` onto ``path``: flushed to disk first
+    (unless ``synced``), usual permissions, one rename."""
+    if not synced:
+        with open(tmp, "rb+") as fh:
+            os.fsync(fh.fileno())
+    os.chmod(tmp, 0o666 & ~_umask())
+    os.replace(tmp, path)
+
+
+@contextlib.contextmanager
+def atomic_open(path: str | Path, mode: str = "w", **kw) -> Iterator:
+    """Open ``path`` for writing through a temporary file renamed on success."""
+    tmp = temp_beside(path)
     try:
         if "b" not in mode:
             kw.setdefault("encoding", "utf-8")
@@ -38,8 +54,7 @@ def atomic_open(path: str | Path, mode: str = "w", **kw) -> Iterator:
             yield fh
             fh.flush()
             os.fsync(fh.fileno())
-        os.chmod(tmp, 0o666 & ~_umask())
-        os.replace(tmp, path)
+        publish(tmp, path, synced=True)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..io.atomic import atomic_open
+from ..io.atomic import atomic_open, publish, temp_beside
 
 __all__ = ["frame_indices", "ellipse_polylines", "write_animation", "have_ffmpeg"]
 
@@ -61,9 +61,7 @@ class _Mp4Pipe:
         self.error = None
         self.proc = None
         self._log = tempfile.TemporaryFile()
-        fd, self.tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp",
-                                        dir=path.parent)
-        os.close(fd)
+        self.tmp = temp_beside(path)
         ffmpeg = shutil.which("ffmpeg")
         if ffmpeg is None:
             self.error = "ffmpeg not on PATH"
@@ -101,12 +99,7 @@ class _Mp4Pipe:
                 self.error = f"ffmpeg exited with status {rc}: {self._stderr() or '-'}"
         if self.error is None:
             try:
-                with open(self.tmp, "rb+") as fh:
-                    os.fsync(fh.fileno())
-                mask = os.umask(0)
-                os.umask(mask)
-                os.chmod(self.tmp, 0o666 & ~mask)
-                os.replace(self.tmp, self.path)
+                publish(self.tmp, self.path)
             except OSError as exc:
                 self.error = f"the MP4 could not be moved into place: {exc}"
         if not self._log.closed:
