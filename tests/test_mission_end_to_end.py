@@ -71,6 +71,7 @@ def test_same_seed_gives_byte_identical_files(scenario, run, tmp_path):
     write_mission_result(b, run_mission(scenario, seed=0))
     names = sorted(p.name for p in a.iterdir())
     assert names == sorted(p.name for p in b.iterdir())
+    assert "map.yaml" not in names  # home_map = "landmarks": no occupancy grid
     for n in names:
         if n != "timing.json":
             assert (a / n).read_bytes() == (b / n).read_bytes(), n

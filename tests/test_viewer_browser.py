@@ -232,3 +232,34 @@ def test_minimal_and_long_runs_render(browser, tmp_path):
         assert problems == []
     finally:
         page.close()
+
+
+def test_occupancy_grid_is_drawn_and_can_be_hidden(browser, tmp_path):
+    from slamnav.io.occmap import pgm_bytes
+    d = make_result_dir(tmp_path / "occ", n_poses=60, log=False, grids=False)
+    img = np.full((40, 40), 254, np.uint8)     # free
+    img[:, :8] = 205                           # unknown strip on the left
+    img[18:21, 8:36] = 0                       # an occupied wall across the loop
+    (d / "map.pgm").write_bytes(pgm_bytes(img))
+    (d / "map.yaml").write_text("image: map.pgm\nresolution: 0.75\norigin: [-15.0, -15.0, 0.0]\n"
+                                "negate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n")
+
+    def dark(png):  # the wall's grey (51 at alpha 0.75 over white = 102)
+        from PIL import Image
+        a = np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(int)
+        return int((np.abs(a - 102).max(axis=2) <= 3).sum())
+
+    page, problems = open_page(browser, write_viewer(d))
+    try:
+        st = page.evaluate("window.slamnavViewer.state()")
+        assert st["layers"]["occupancy"] is True and st["drawn"]["grids"] == 1
+        assert {"occupied cells", "unknown cells"} <= set(st["drawn"]["legend"])
+        shown = dark(page.locator("#map").screenshot())
+        page.evaluate("window.slamnavViewer.setLayer('occupancy', false)")
+        st = page.evaluate("window.slamnavViewer.state()")
+        assert st["drawn"]["grids"] == 0 and "occupied cells" not in st["drawn"]["legend"]
+        hidden = dark(page.locator("#map").screenshot())
+        assert shown > hidden + 500, (shown, hidden)
+        assert problems == []
+    finally:
+        page.close()

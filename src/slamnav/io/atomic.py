@@ -117,8 +117,11 @@ def npz_bytes(arrays: dict, compress: bool = True) -> bytes:
             info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
             info.compress_type = method
             arr = io.BytesIO()
-            np.lib.format.write_array(arr, np.ascontiguousarray(arrays[name]),
-                                      allow_pickle=False)
+            a = np.asarray(arrays[name])
+            # C order whatever the input's layout (same bytes); np.ascontiguousarray
+            # alone would turn a 0-d scalar into shape (1,)
+            a = a if a.flags.c_contiguous else np.ascontiguousarray(a)
+            np.lib.format.write_array(arr, a, allow_pickle=False)
             zf.writestr(info, arr.getvalue())
     return buf.getvalue()
 

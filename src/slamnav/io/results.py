@@ -24,6 +24,11 @@ file                        content
 ``dead_reckoning.csv`` …    a track: :data:`TRACK_HEADER` ``t,x,y,theta``
 ``path*.csv``, ``route*``   a path: :data:`PATH_HEADER` ``x,y``
 ``field.npz``, ``plan.npz`` grids ``xs (W,)``, ``ys (H,)`` and ``(H, W)`` layers
+``map.yaml``, ``map.pgm``   an occupancy grid, ROS map_server's pair (DESIGN.md
+                            §4.4; :func:`write_occupancy`, :func:`read_map_yaml` of
+                            :mod:`slamnav.io.occmap`)
+``grid.npz``                its ``logodds (H, W)``, ``origin``, ``resolution``,
+                            ``frame``, thresholds
 ==========================  =====================================================
 """
 
@@ -43,6 +48,7 @@ from .atomic import write_json, write_text
 from .atomic import write_npz as _write_npz
 from .files import MAX_MAGNITUDE, check_npz, read_text_file
 from .mapfile import MAP_HEADER, read_map_csv, write_map_csv
+from .occmap import read_map_yaml, write_occupancy
 
 __all__ = ["FORMAT_VERSION", "POSES_HEADER", "TRACK_HEADER", "PATH_HEADER", "MAP_HEADER",
            "write_poses_csv", "read_poses_csv", "write_track_csv", "read_track_csv",
@@ -50,7 +56,8 @@ __all__ = ["FORMAT_VERSION", "POSES_HEADER", "TRACK_HEADER", "PATH_HEADER", "MAP
            "read_summary", "write_metrics", "read_metrics", "write_timing", "read_json",
            "write_npz", "write_map_history", "read_map_history", "MapHistory",
            "write_grid_npz", "read_grid_npz", "write_map_csv", "read_map_csv",
-           "write_slam_result", "ResultFiles", "read_result", "jsonable", "add_files"]
+           "write_slam_result", "ResultFiles", "read_result", "jsonable", "add_files",
+           "write_occupancy", "read_map_yaml"]
 
 FORMAT_VERSION = 1
 POSES_HEADER = ["t", "x", "y", "theta", "var_x", "cov_xy", "cov_xtheta", "var_y",

@@ -221,6 +221,9 @@ class Drive:
     goal_true : ndarray, shape (2,)
     est : object
         The estimator at the end (EkfSlam or DeadReckoner).
+    home_grid : slamnav.mapping.OccupancyGrid or None
+        With ``mission.home_map = "grid"``: the occupancy grid (estimated frame) the
+        last plan home was made on (``map.yaml``, ``map.pgm``, ``grid.npz``).
     wall_s : float
     """
 
@@ -238,6 +241,7 @@ class Drive:
     goal_est: np.ndarray
     goal_true: np.ndarray
     est: object = None
+    home_grid: object = None
     wall_s: float = 0.0
 
     @property
@@ -392,8 +396,10 @@ class MissionRun:
                    goal=[float(v) for v in self.slam.goal_true],
                    navigation=self.slam.goal_leg.summary(),
                    # planner timings vary run to run: they go to timing.json
-                   plans=[{k: v for k, v in p.summary().items() if k != "time_s"}
-                          for p in self.slam.plans])
+                   plans=[{**{k: v for k, v in p.summary().items() if k != "time_s"},
+                           "start": [float(v) for v in pose[:2]],
+                           "goal": [float(v) for v in self.slam.home_est]}
+                          for p, pose in zip(self.slam.plans, self.slam.plan_poses)])
         dr = self.dead_reckoning
         if dr is not None:
             d = dr.summary(sc.mission)
@@ -433,7 +439,8 @@ def _record_scans(sim) -> list:
 
 
 def _plan_on_own_grid(scans, legs, pose, home, scenario):
-    """The route home on the occupancy grid of the run's scans along its estimate."""
+    """The route home on the occupancy grid of the run's scans along its estimate:
+    ``(PlanResult, OccupancyGrid)``."""
     from ..mapping import OccupancySettings, build_occupancy
     from ..planning import grid_from_occupancy, plan_on_grid
 
@@ -452,7 +459,7 @@ def _plan_on_own_grid(scans, legs, pose, home, scenario):
     ps = scenario.planner
     g = grid_from_occupancy(og.occupied(), og.free(), og.origin, og.resolution, ps,
                             unknown="occupied" if ps.unknown_space == "blocked" else "free")
-    return plan_on_grid(g, pose[:2], home, ps, grid_time_s=time.perf_counter() - t0)
+    return plan_on_grid(g, pose[:2], home, ps, grid_time_s=time.perf_counter() - t0), og
 
 
 def _drive(scenario, estimator: str, slam_settings, progress=None) -> Drive:
@@ -493,6 +500,7 @@ def _drive(scenario, estimator: str, slam_settings, progress=None) -> Drive:
     goal_leg = None
     goal_map = final_map = None
     home_legs, plans, plan_poses = [], [], []
+    home_grid = None
     home_budget = ms.home_time_s if ms.home_time_s is not None else scenario.duration_s
     snap = ms.snapshot_every
     while not state.terminal:
@@ -511,8 +519,8 @@ def _drive(scenario, estimator: str, slam_settings, progress=None) -> Drive:
             seen = np.concatenate([leg.est_poses[:, :2] for leg in [goal_leg] + home_legs])
             pose = np.asarray(est.pose, float)
             if scans is not None:
-                res = _plan_on_own_grid(scans, [goal_leg] + home_legs, pose, home_est,
-                                        scenario)
+                res, home_grid = _plan_on_own_grid(scans, [goal_leg] + home_legs, pose,
+                                                   home_est, scenario)
             else:
                 res = plan_route(means, covs, pose[:2], home_est, scenario.planner,
                                  seen=seen)
@@ -540,7 +548,8 @@ def _drive(scenario, estimator: str, slam_settings, progress=None) -> Drive:
     return Drive(estimator=estimator, states=states, goal_leg=goal_leg, home_legs=home_legs,
                  plans=plans, plan_poses=plan_poses, goal_map=goal_map, final_map=final_map,
                  first_obs=first, start_true=start, home_est=home_est, goal_est=goal_est,
-                 goal_true=goal_true, est=est, wall_s=time.perf_counter() - wall0)
+                 goal_true=goal_true, est=est, home_grid=home_grid,
+                 wall_s=time.perf_counter() - wall0)
 
 
 def _slam_run(drive: Drive, settings):

@@ -8,7 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..io.results import add_files, write_grid_npz, write_path_csv, write_summary
+from ..io.results import (add_files, write_grid_npz, write_occupancy, write_path_csv,
+                          write_summary)
 from .setup import _settings_dict
 
 __all__ = ["write_field_npz", "write_field_result", "write_run_logs", "write_navigation_result",
@@ -121,9 +122,12 @@ def write_mission_result(out_dir, run) -> dict:
     ``map_history.npz`` (the online filter over the whole mission), ``path_to_goal.csv``
     (TRUE path out), ``route_home.csv`` (the planned route, estimated frame),
     ``path_home.csv`` (TRUE path home), ``field.npz`` (the field on the map estimated
-    at the goal), ``plan.npz`` (the DP's value and dead cells), ``dead_reckoning.csv``
-    (``t,x,y,theta``: the TRUE path of the robot driven on dead reckoning),
-    ``scenario.toml`` (the resolved settings), ``summary.json`` and ``timing.json``.
+    at the goal), ``plan.npz`` (the DP's value and dead cells), ``map.yaml`` +
+    ``map.pgm`` + ``grid.npz`` (with ``mission.home_map = "grid"``: the occupancy grid
+    of the run's scans the last plan home was made on, estimated frame),
+    ``dead_reckoning.csv`` (``t,x,y,theta``: the TRUE path of the robot driven on dead
+    reckoning), ``scenario.toml`` (the resolved settings), ``summary.json`` and
+    ``timing.json``.
 
     Parameters
     ----------
@@ -158,6 +162,9 @@ def write_mission_result(out_dir, run) -> dict:
                        compress=False, value=np.asarray(d.plans[-1].value, float),
                        dead=np.asarray(g.dead, bool))
         files.add("plan.npz")
+    if d.home_grid is not None:
+        written = write_occupancy(out, d.home_grid, frame="estimate")
+        files |= {p.name for p in written.values()}
     arrays = dict(run.field)
     write_field_npz(out / "field.npz", arrays)
     if run.dead_reckoning is not None:

@@ -296,6 +296,8 @@ def write_mission_report(out_dir, run, arrays: dict | None = None,
                    ("map.csv", "estimated map"), ("log.txt", "event log (no truth)"),
                    ("truth.txt", "ground truth"),
                    ("route_home.csv", "planned route home"),
+                   ("map.yaml", "occupancy grid the route home was planned on (ROS "
+                                "map_server, with map.pgm; slamnav plan --grid)"),
                    ("dead_reckoning.csv", "true path of the dead-reckoning run")):
         if (out / f).is_file():
             extras.append((f, cap))

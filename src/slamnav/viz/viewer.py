@@ -15,7 +15,8 @@ Files read (all optional but ``poses.csv``; unknown files are ignored):
 (header with ``t,x,y`` and optionally ``theta``/``th``), ``path_to_goal.csv``,
 ``route_home.csv``, ``path_home.csv``, ``path.csv`` (``x,y``), ``dead_reckoning.csv``
 (``t,x,y,theta``), ``field.npz`` (xs, ys, U),
-``plan.npz`` (xs, ys, value, dead). Without ``poses.csv`` the robot shown is the ground
+``plan.npz`` (xs, ys, value, dead), ``map.yaml`` + its image (an occupancy grid, e.g. the
+one a mission planned home on). Without ``poses.csv`` the robot shown is the ground
 truth (a simulation before SLAM) or follows ``path.csv`` (a fixed-map field run).
 """
 
@@ -36,7 +37,8 @@ from ..metrics import chi2_band, evaluate
 from .frames import frame_indices
 from ..io.atomic import write_text
 from ..io.results import (has_no_heading_mark, read_grid_npz, read_json, read_map_csv, read_map_history,
-                          read_path_csv, read_poses_csv, read_track_csv, read_truth_csv)
+                          read_map_yaml, read_path_csv, read_poses_csv, read_track_csv,
+                          read_truth_csv)
 
 PATH_FILES = ("path_to_goal.csv", "route_home.csv", "path_home.csv", "path.csv")
 TRUTH_CSV_FILES = ("truth.csv", "gps.csv")
@@ -87,6 +89,7 @@ class RunData:
     tracks: dict = field(default_factory=dict)  # name -> (t (m,), poses (m,3))
     field_grid: dict | None = None
     plan_grid: dict | None = None
+    occupancy: object | None = None     # MapImage of map.yaml (io.occmap)
     info: dict = field(default_factory=dict)   # summary / metrics / simulation JSON
     files_used: list = field(default_factory=list)
     robot_source: str = "poses.csv"     # or "truth" / "path" when there is no poses.csv
@@ -210,6 +213,9 @@ def load_run(result_dir: str | Path, *, rays: bool = True) -> RunData:
     if (d / "plan.npz").is_file():
         run.plan_grid = read_grid_npz(d / "plan.npz", ("value", "dead"))
         run.files_used.append("plan.npz")
+    if (d / "map.yaml").is_file():
+        run.occupancy = read_map_yaml(d / "map.yaml")
+        run.files_used.append("map.yaml")
     _robot_track(d, run)
     return run
 
@@ -534,6 +540,15 @@ def build_payload(run: RunData, *, max_frames: int = 2000, max_rays: int = 64,
 
     # ---- grids
     grids = {}
+    if run.occupancy is not None:
+        m = run.occupancy
+        H, W = m.shape
+        # 254 occupied, 1 unknown, 255 (not drawn) free: the page's white is free space
+        q = np.where(m.occupied, 254, np.where(m.free, 255, 1)).astype(np.uint8)
+        xs = m.origin[0] + (np.arange(W) + 0.5) * m.resolution
+        ys = m.origin[1] + (np.arange(H) + 0.5) * m.resolution
+        grids["occupancy"] = _grid_payload(xs, ys, q, "occupancy grid", "occupancy", (0, 1),
+                                           max_grid_cells)
     if run.field_grid is not None:
         g = run.field_grid
         q, vr = _quantise_grid(g["U"], log=True)

@@ -28,13 +28,14 @@
 
   var COL = {estimate: '#1f66b4', truth: '#2a9d2a', landmarks: '#e07b00', trueLandmarks: '#222',
     rays: 'rgba(214,39,40,0.65)', path: '#8e44ad', path_to_goal: '#8e44ad', route_home: '#8c564b', path_home: '#d6338a',
-    dead: 'rgba(220,30,30,0.45)', dead_reckoning: '#7f7f7f'};
+    dead: 'rgba(220,30,30,0.45)', dead_reckoning: '#7f7f7f', occupied: '#333', unknown: '#cdcdcd'};
 
   var AXL = 44, AXB = 20;   // the map's left and bottom axis strips, px
 
   // ---------------------------------------------------------------- layers
   var LAYERS = [];
   function addLayer(key, label, colour, on) { LAYERS.push({key: key, label: label, colour: colour, on: on}); }
+  if (P.grids.occupancy) addLayer('occupancy', 'occupancy grid', COL.occupied, true);
   // the field's heat map hides the map under it: off until asked for
   if (P.grids.field) addLayer('field', 'potential field', 'linear-gradient(90deg,#440154,#21918c,#fde725)', false);
   if (P.grids.value) addLayer('value', 'DP cost-to-go', 'linear-gradient(90deg,#440154,#21918c,#fde725)', !P.grids.field);
@@ -79,6 +80,7 @@
         var v = src < n ? bin.charCodeAt(src) : 255;
         if (v === 255) { img.data[dst + 3] = 0; continue; }
         if (g.kind === 'mask') { img.data[dst] = 220; img.data[dst + 1] = 30; img.data[dst + 2] = 30; img.data[dst + 3] = 255; }
+        else if (g.kind === 'occupancy') { var o = v >= 128 ? 51 : 205; img.data[dst] = o; img.data[dst + 1] = o; img.data[dst + 2] = o; img.data[dst + 3] = 255; }
         else { var rgb = LUT[v]; img.data[dst] = rgb[0]; img.data[dst + 1] = rgb[1]; img.data[dst + 2] = rgb[2]; img.data[dst + 3] = 255; }
       }
     }
@@ -247,6 +249,7 @@
   function legendItems() {
     var it = [];
     function add(k, label, kind, colour) { if (on[k]) it.push([k, label, kind, colour]); }
+    if (GRID.occupancy) { add('occupancy', 'occupied cells', 'box', COL.occupied); add('occupancy', 'unknown cells', 'box', COL.unknown); }
     if (GRID.field) add('field', 'potential field U', 'ramp');
     if (GRID.value) add('value', 'DP cost-to-go', 'ramp');
     if (GRID.dead) add('dead', 'dead zones', 'box', COL.dead);
@@ -309,7 +312,7 @@
     drawn = {grids: 0, trueLandmarks: 0, landmarks: 0, ellipses: 0, rays: 0, paths: 0,
       estTraj: 0, truthTraj: 0, robot: null, truthRobot: null};
     // grids
-    ['field', 'value', 'dead'].forEach(function (k) {
+    ['occupancy', 'field', 'value', 'dead'].forEach(function (k) {
       if (!GRID[k] || !on[k]) return;
       var g = GRID[k].g;
       ctx.imageSmoothingEnabled = false;
