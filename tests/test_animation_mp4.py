@@ -10,6 +10,7 @@ import os
 import shutil
 import subprocess
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -160,3 +161,56 @@ def test_without_a_system_ffmpeg_imageio_ffmpeg_encodes_the_mp4(tmp_path, monkey
     # the same frames and the same ffmpeg give the same bytes
     again = write_animation(tmp_path / "again" / "anim.gif", mp4=True, **_inputs())
     assert again[1].read_bytes() == data
+
+
+def _cleanup_in_another_process(folder):
+    """A rerun's stale-file cleanup (started after the writer: every temp counts as old)."""
+    import sys
+    code = ("import sys, time\nfrom slamnav.io.atomic import clean_stale_temps\n"
+            "print(len(clean_stale_temps(sys.argv[1], before=time.time() + 3600)))\n")
+    out = subprocess.run([sys.executable, "-c", code, str(folder)], check=True,
+                         capture_output=True, text=True, timeout=60).stdout
+    return int(out.strip())
+
+
+def test_mp4_temp_is_held_while_ffmpeg_writes_it_and_a_rerun_cleanup_keeps_it(tmp_path):
+    import time
+    if animation.find_ffmpeg() is None:
+        pytest.skip("no ffmpeg (PATH or imageio-ffmpeg)")
+    from slamnav.io.atomic import _is_locked
+    mp4 = tmp_path / "anim.mp4"
+    pipe = animation._Mp4Pipe(mp4, 160, 120, 4, "held")
+    tmp = Path(pipe.tmp)
+    assert pipe.error is None and tmp.parent == tmp_path and tmp.name.startswith(".anim.mp4.")
+    rng = np.random.default_rng(0)
+    try:
+        t0 = time.monotonic()
+        while tmp.stat().st_size == 0:  # until ffmpeg has opened it and written a header
+            assert time.monotonic() - t0 < 30, "ffmpeg never wrote its output"
+            pipe.write(rng.integers(0, 256, (120, 160, 3), dtype=np.uint8))
+            pipe.proc.stdin.flush()
+            time.sleep(0.02)
+        assert _is_locked(tmp)
+        assert _cleanup_in_another_process(tmp_path) == 0
+        assert tmp.exists()
+        for _ in range(3):
+            pipe.write(rng.integers(0, 256, (120, 160, 3), dtype=np.uint8))
+    except BaseException:
+        pipe.abort()
+        raise
+    assert pipe.finish() is None
+    data = mp4.read_bytes()
+    assert data[4:8] == b"ftyp" and len(data) > 1000
+    assert not tmp.exists() and _no_temp_files(tmp_path)
+    mask = os.umask(0)
+    os.umask(mask)
+    assert mp4.stat().st_mode & 0o777 == 0o666 & ~mask  # not mkstemp's private 0600
+
+
+def test_an_aborted_mp4_leaves_no_temp_file(tmp_path):
+    if animation.find_ffmpeg() is None:
+        pytest.skip("no ffmpeg (PATH or imageio-ffmpeg)")
+    pipe = animation._Mp4Pipe(tmp_path / "anim.mp4", 160, 120, 4, "aborted")
+    pipe.write(np.zeros((120, 160, 3), np.uint8))
+    pipe.abort()
+    assert list(tmp_path.iterdir()) == []

@@ -36,44 +36,81 @@ def _umask() -> int:
     return mask
 
 
-def temp_beside(path: str | Path) -> str:
-    """A new empty temporary file in ``path``'s folder (for :func:`publish`), its name."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    return tmp
+def _lock(fd: int) -> None:
+    """Hold an exclusive advisory lock on ``fd`` (released when it is closed or the
+    process dies): :func:`clean_stale_temps` leaves a locked temporary file alone."""
+    if fcntl is not None:
+        with contextlib.suppress(OSError):  # a filesystem without flock: best effort
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
 
 
-def publish(tmp: str, path: str | Path, synced: bool = False) -> None:
-    """Move the finished temporary file ``tmp`` onto ``path``: flushed to disk first
-    (unless ``synced``), usual permissions, one rename."""
-    if not synced:
-        with open(tmp, "rb+") as fh:
-            os.fsync(fh.fileno())
-    os.chmod(tmp, 0o666 & ~_umask())
-    os.replace(tmp, path)
+class HeldTemp:
+    """A new empty temporary file beside ``path``, locked from its creation until it is
+    published onto ``path`` or discarded.
+
+    Every atomic write goes through one (:func:`atomic_open` writes through
+    :attr:`fd`); a writer that is another process and writes by name (ffmpeg) is
+    given :attr:`name`, while this process holds the lock, so a rerun's
+    :func:`clean_stale_temps` never deletes the file from under it.
+
+    Parameters
+    ----------
+    path : str or Path
+        The target; its folder is created if missing.
+
+    Attributes
+    ----------
+    name : str
+        The temporary file, ``.TARGET.xxxxxxxx.tmp`` in the target's folder.
+    fd : int
+        Open read-write on it; holds the lock.
+    """
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.fd, self.name = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".tmp",
+                                              dir=self.path.parent)
+        _lock(self.fd)  # at once: an unlocked instant is a window for a cleaner
+
+    @property
+    def held(self) -> bool:
+        """Not yet published or discarded."""
+        return self.fd >= 0
+
+    def publish(self) -> None:
+        """Flush the file to disk, give it the usual permissions (mkstemp's are 0600)
+        and rename it onto the target; the lock is dropped only once it is renamed."""
+        os.fsync(self.fd)  # any descriptor of the file syncs what every writer wrote
+        os.chmod(self.name, 0o666 & ~_umask())
+        os.replace(self.name, self.path)
+        self._close()
+
+    def discard(self) -> None:
+        """Remove the temporary file (a failed write)."""
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(self.name)
+        self._close()
+
+    def _close(self) -> None:
+        if self.fd >= 0:
+            os.close(self.fd)
+            self.fd = -1
 
 
 @contextlib.contextmanager
 def atomic_open(path: str | Path, mode: str = "w", **kw) -> Iterator:
-    """Open ``path`` for writing through a temporary file renamed on success."""
-    tmp = temp_beside(path)
+    """Open ``path`` for writing through a :class:`HeldTemp` renamed on success."""
+    held = HeldTemp(path)
     try:
         if "b" not in mode:
             kw.setdefault("encoding", "utf-8")
             kw.setdefault("newline", "\n")
-        with open(tmp, mode, **kw) as fh:
-            if fcntl is not None:  # released when the file closes or the process dies
-                with contextlib.suppress(OSError):
-                    fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        with open(held.fd, mode, closefd=False, **kw) as fh:
             yield fh
-            fh.flush()
-            os.fsync(fh.fileno())
-        publish(tmp, path, synced=True)
+        held.publish()
     except BaseException as exc:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
+        held.discard()
         if isinstance(exc, OSError) and exc.filename is None and exc.errno:
             # "No space left on device" alone does not say which file
             raise OSError(exc.errno, exc.strerror, str(path)) from None

@@ -9,7 +9,9 @@ package (the ``[mp4]`` extra) so no system ffmpeg is needed; the frames are padd
 pixel to even width and height (libx264 with 4:2:0 needs them even). The encode is
 reproducible: one x264 thread, ``+bitexact``, no copied metadata, so the same frames and
 the same ffmpeg give the same bytes. Object API only (no pyplot, no backend switching);
-files are written atomically (a temporary name in the same folder, then ``os.replace``).
+files are written atomically (a temporary name in the same folder, then ``os.replace``),
+the MP4's too: ffmpeg writes a :class:`slamnav.io.atomic.HeldTemp` this process holds
+locked, so a concurrent rerun's stale-file cleanup leaves it alone.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from ..geometry import ellipse_points
-from ..io.atomic import atomic_open, publish, temp_beside
+from ..io.atomic import HeldTemp, atomic_open
 from ..viz.frames import frame_indices
 
 __all__ = ["frame_indices", "ellipse_polylines", "write_animation", "have_ffmpeg",
@@ -76,7 +78,9 @@ def _ffmpeg_args(ffmpeg: str, out, width: int, height: int, fps: int, title: str
 
 
 class _Mp4Pipe:
-    """An ffmpeg process encoding RGB frames into a temporary file next to ``path``.
+    """An ffmpeg process encoding RGB frames into a temporary file next to ``path``
+    (a :class:`slamnav.io.atomic.HeldTemp`: locked by this process while ffmpeg writes
+    it by name).
 
     :meth:`write` feeds one (h, w, 3) uint8 frame; :meth:`finish` waits for ffmpeg and
     renames the file into place, returning ``None`` or the reason it failed (the
@@ -89,7 +93,8 @@ class _Mp4Pipe:
         self.error = None
         self.proc = None
         self._log = tempfile.TemporaryFile()
-        self.tmp = temp_beside(path)
+        self.temp = HeldTemp(path)
+        self.tmp = self.temp.name
         ffmpeg = find_ffmpeg()
         if ffmpeg is None:
             self.error = ("ffmpeg not on PATH (install it, or the imageio-ffmpeg package: "
@@ -128,13 +133,13 @@ class _Mp4Pipe:
                 self.error = f"ffmpeg exited with status {rc}: {self._stderr() or '-'}"
         if self.error is None:
             try:
-                publish(self.tmp, self.path)
+                self.temp.publish()
             except OSError as exc:
                 self.error = f"the MP4 could not be moved into place: {exc}"
         if not self._log.closed:
             self._log.close()
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(self.tmp)
+        if self.temp.held:
+            self.temp.discard()
         return self.error
 
     def abort(self) -> None:
@@ -143,8 +148,8 @@ class _Mp4Pipe:
             self.proc.wait()
         if not self._log.closed:
             self._log.close()
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(self.tmp)
+        if self.temp.held:
+            self.temp.discard()
 
 
 def ellipse_polylines(means, covs, k: float = 2.0, n: int = 20) -> np.ndarray:
