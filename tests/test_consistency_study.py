@@ -78,3 +78,10 @@ def test_summary_groups_by_swept_parameter(tmp_path):
     assert any(p.name == "metric_vs_overconfidence.png" for p in paths)
     png = (tmp_path / "figures" / "metric_vs_overconfidence.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n"
+    # the dots' jitter comes from the seed given, and summary.md records it
+    assert "jittered sideways with seed 0." in md
+    summarize(plan, tmp_path, jitter_seed=5)
+    assert "jittered sideways with seed 5." in (tmp_path / "summary.md").read_text()
+    assert (tmp_path / "figures" / "metric_vs_overconfidence.png").read_bytes() != png
+    summarize(plan, tmp_path)
+    assert (tmp_path / "figures" / "metric_vs_overconfidence.png").read_bytes() == png

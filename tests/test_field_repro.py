@@ -69,3 +69,24 @@ def test_closed_loop_pairs_use_the_classical_field_and_report_truthfully(tmp_pat
     j = json.loads((tmp_path / "field_repro.json").read_text())
     assert j["closed_loop"] == rows
     assert (tmp_path / "field_closed_loop.csv").read_text().startswith("figure,eta,xi")
+
+
+def test_escape_comparison_draws_from_the_seed_it_is_given():
+    kw = dict(escapes=("random_walk",), gains=((20.0, 2.0),), offsets=(0.0,))
+    default = compare_escapes(**kw)
+    assert compare_escapes(**kw, seed=0) == default           # the old fixed stream
+    assert compare_escapes(**kw, seed=1) != default           # the seed reaches the walk
+
+
+def test_reproduce_field_passes_and_records_the_escape_seed(tmp_path, monkeypatch):
+    from slamnav.experiments import field_repro
+    seen = []
+
+    def spy(*, seed):
+        seen.append(seed)
+        return [{"escape": "random_walk", "n": 1}]
+
+    monkeypatch.setattr(field_repro, "compare_escapes", spy)
+    reproduce_field(tmp_path, n_maps=1, sweep=False, figures=False, escape_seed=7)
+    assert seen == [7]
+    assert json.loads((tmp_path / "field_repro.json").read_text())["escape_seed"] == 7

@@ -147,8 +147,20 @@ U_TRAPS = ((2.0, 1.5), (4.0, 2.5), (1.5, 1.0), (4.0, 1.0), (2.5, 2.5))
 
 
 def compare_escapes(escapes=("none", "virtual_obstacle", "random_walk", "plan", "auto"),
-                    gains=((10.0, 2.0), (20.0, 2.0), (20.0, 10.0)), offsets=(0.0, 0.3)):
+                    gains=((10.0, 2.0), (20.0, 2.0), (20.0, 10.0)), offsets=(0.0, 0.3),
+                    seed: int = 0):
     """Each escape strategy on U traps (start (0, y0), goal (10, 0), U base at x = 6).
+
+    Parameters
+    ----------
+    escapes : sequence of str
+    gains : sequence of (η, ξ)
+    offsets : sequence of float
+        Start y0, m.
+    seed : int
+        Seed of the random walk's stream: every run starts a fresh
+        ``numpy.random.default_rng(seed)``, so all strategies, traps and gains draw the
+        same numbers (common random numbers: the rows differ by strategy only).
 
     Returns
     -------
@@ -166,7 +178,7 @@ def compare_escapes(escapes=("none", "virtual_obstacle", "random_walk", "plan", 
                 for y0 in offsets:
                     s = FieldSettings(eta=eta, xi=xi, escape=esc)
                     runs.append(run_field(obs, (0.0, y0), (10.0, 0.0), s,
-                                          rng=np.random.default_rng(0)))
+                                          rng=np.random.default_rng(seed)))
         ok = [r for r in runs if r.status == "reached"]
         rows.append({"escape": esc, "n": len(runs),
                      "success_rate": round(len(ok) / len(runs), 4),
@@ -221,7 +233,7 @@ def _closed_loop_pair(eta, xi, seed):
 
 def reproduce_field(out_dir=None, *, seed: int = 0, n_maps: int = 10, sweep: bool = True,
                     escapes: bool = True, closed_loop: bool = False, figures: bool = True,
-                    progress=None) -> dict:
+                    escape_seed: int = 0, progress=None) -> dict:
     """Figures 5.31–5.34, the gain sweep and the escape comparison.
 
     Parameters
@@ -237,6 +249,9 @@ def reproduce_field(out_dir=None, *, seed: int = 0, n_maps: int = 10, sweep: boo
     closed_loop : bool
         Also drive the four pairs closed loop (simulator + EKF-SLAM, jcbb association).
     figures : bool
+    escape_seed : int
+        Seed of the escape comparison's random walk (:func:`compare_escapes`), recorded
+        in ``field_repro.json``.
     progress : callable, optional
         Called with a short text after each stage.
 
@@ -285,7 +300,7 @@ def reproduce_field(out_dir=None, *, seed: int = 0, n_maps: int = 10, sweep: boo
     sweep_rows = sweep_gains(n_maps) if sweep else []
     if sweep and progress:
         progress("sweep done")
-    esc_rows = compare_escapes() if escapes else []
+    esc_rows = compare_escapes(seed=escape_seed) if escapes else []
     if escapes and progress:
         progress("escapes done")
     if out is not None:
@@ -300,6 +315,7 @@ def reproduce_field(out_dir=None, *, seed: int = 0, n_maps: int = 10, sweep: boo
             "world": {k: (list(v) if isinstance(v, tuple) else v)
                       for k, v in REPRO_WORLD.items()},
             "start": list(START), "goal": list(GOAL), "seed": seed, "n_maps": n_maps,
+            "escape_seed": int(escape_seed) if escapes else None,
             "field": REPRO_FIELD.model_dump(mode="json"),
             "pairs": pairs, "sweep": sweep_rows, "escapes": esc_rows,
             "closed_loop": closed})

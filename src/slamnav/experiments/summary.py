@@ -148,8 +148,19 @@ def group_stats(rows: Sequence[dict], by: str | None) -> list[dict]:
     return out
 
 
-def summarize(plan, out_dir: str | Path, figures: bool = True) -> list[Path]:
+def summarize(plan, out_dir: str | Path, figures: bool = True,
+              jitter_seed: int = 0) -> list[Path]:
     """Write ``summary.csv``, ``summary.md`` and per-parameter figures.
+
+    Parameters
+    ----------
+    plan : SweepPlan
+    out_dir : str or Path
+    figures : bool
+        Also write ``figures/metric_vs_<param>.png``.
+    jitter_seed : int
+        Seed of the figures' dot jitter: each figure draws from a fresh
+        ``numpy.random.default_rng(jitter_seed)``; recorded in ``summary.md``.
 
     Returns
     -------
@@ -180,8 +191,12 @@ def summarize(plan, out_dir: str | Path, figures: bool = True) -> list[Path]:
         cols = list(dict.fromkeys(cols))
         md += [f"## {'all runs' if p is None else 'by ' + p}", "",
                markdown_table(wide, cols), ""]
+    draw = figures and rows and swept
+    if draw:
+        md += [f"Figures: `figures/metric_vs_<parameter>.png`, the runs' dots jittered "
+               f"sideways with seed {int(jitter_seed)}.", ""]
     write_text(paths[1], "\n".join(md))
-    if figures and rows and swept:
+    if draw:
         from ..io.atomic import save_figure
         from ..viz.sweep import metrics_vs_param_figure
         for p in swept:
@@ -195,7 +210,8 @@ def summarize(plan, out_dir: str | Path, figures: bool = True) -> list[Path]:
                 continue
             data = {m: {v: [r.get(m) for r in rows if _key(r.get(f"param:{p}")) == v]
                         for v in order} for m in names}
-            fig = metrics_vs_param_figure(p, order, data)
+            fig = metrics_vs_param_figure(p, order, data,
+                                          rng=np.random.default_rng(jitter_seed))
             path = out_dir / "figures" / f"metric_vs_{_safe(p)}.png"
             save_figure(fig, path, dpi=110)
             paths.append(path)

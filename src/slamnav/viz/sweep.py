@@ -91,7 +91,8 @@ def consistency_comparison_figure(groups: Sequence[object]) -> Figure:
 
 
 def metrics_vs_param_figure(param: str, values: Sequence[str],
-                            data: Mapping[str, Mapping[str, Sequence]]) -> Figure:
+                            data: Mapping[str, Mapping[str, Sequence]], *,
+                            rng: np.random.Generator) -> Figure:
     """Each metric against the values of one swept parameter.
 
     Parameters
@@ -103,6 +104,9 @@ def metrics_vs_param_figure(param: str, values: Sequence[str],
     data : dict
         ``metric -> value -> list of per-run numbers or booleans (None = missing)``.
         Drawn as the runs (dots) and their mean ± std (bar); a boolean's mean is a rate.
+    rng : numpy.random.Generator
+        Draws the dots' sideways jitter (±0.12 of a category), so that equal values stay
+        visible; the same generator state gives the same figure bytes.
     """
     metrics = list(data)
     ncol = 2 if len(metrics) > 1 else 1
@@ -110,7 +114,6 @@ def metrics_vs_param_figure(param: str, values: Sequence[str],
     fig = Figure(figsize=(4.2 * ncol, 2.6 * nrow), layout="constrained")
     axes = fig.subplots(nrow, ncol, squeeze=False).ravel()
     x = np.arange(len(values))
-    rng = np.random.default_rng(0)  # fixed jitter: same figure bytes every time
     for ax, m in zip(axes, metrics):
         flat = [y for v in values for y in data[m].get(v, []) if y is not None]
         if flat and all(isinstance(y, bool) for y in flat):  # a rate: bars, no spread
