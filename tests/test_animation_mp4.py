@@ -17,6 +17,7 @@ import pytest
 from PIL import Image
 
 from slamnav.report import animation
+from test_atomic import cleanup_elsewhere
 from slamnav.report.animation import write_animation
 from slamnav.world import World
 
@@ -163,16 +164,6 @@ def test_without_a_system_ffmpeg_imageio_ffmpeg_encodes_the_mp4(tmp_path, monkey
     assert again[1].read_bytes() == data
 
 
-def _cleanup_in_another_process(folder):
-    """A rerun's stale-file cleanup (started after the writer: every temp counts as old)."""
-    import sys
-    code = ("import sys, time\nfrom slamnav.io.atomic import clean_stale_temps\n"
-            "print(len(clean_stale_temps(sys.argv[1], before=time.time() + 3600)))\n")
-    out = subprocess.run([sys.executable, "-c", code, str(folder)], check=True,
-                         capture_output=True, text=True, timeout=60).stdout
-    return int(out.strip())
-
-
 def test_mp4_temp_is_held_while_ffmpeg_writes_it_and_a_rerun_cleanup_keeps_it(tmp_path):
     import time
     if animation.find_ffmpeg() is None:
@@ -191,7 +182,7 @@ def test_mp4_temp_is_held_while_ffmpeg_writes_it_and_a_rerun_cleanup_keeps_it(tm
             pipe.proc.stdin.flush()
             time.sleep(0.02)
         assert _is_locked(tmp)
-        assert _cleanup_in_another_process(tmp_path) == 0
+        assert cleanup_elsewhere(tmp_path) == 0
         assert tmp.exists()
         for _ in range(3):
             pipe.write(rng.integers(0, 256, (120, 160, 3), dtype=np.uint8))

@@ -16,7 +16,7 @@ posix = pytest.mark.skipif(os.name != "posix", reason="advisory locks are POSIX 
 LATER = 3600.0  # a cleanup "started" an hour after the file: it counts as old
 
 
-def _cleanup_elsewhere(folder) -> int:
+def cleanup_elsewhere(folder) -> int:
     """clean_stale_temps in another process (a concurrent rerun), files removed."""
     code = ("import sys, time\nfrom slamnav.io.atomic import clean_stale_temps\n"
             f"print(len(clean_stale_temps(sys.argv[1], before=time.time() + {LATER})))\n")
@@ -36,7 +36,7 @@ def test_a_held_temp_written_by_name_survives_a_concurrent_cleanup(tmp_path):
     with open(name, "wb") as fh:
         fh.write(b"frames")
     assert _is_locked(name)
-    assert _cleanup_elsewhere(tmp_path / "out") == 0
+    assert cleanup_elsewhere(tmp_path / "out") == 0
     assert clean_stale_temps(tmp_path / "out", before=time.time() + LATER) == []
     assert os.path.exists(name)
     held.publish()
@@ -55,7 +55,7 @@ def test_the_same_file_unheld_is_removed_by_the_cleanup(tmp_path):
     os.close(held.fd)           # the lock goes with the descriptor
     held.fd = -1
     assert not _is_locked(held.name)
-    assert _cleanup_elsewhere(tmp_path) == 1
+    assert cleanup_elsewhere(tmp_path) == 1
     assert list(tmp_path.iterdir()) == []
 
 
@@ -78,7 +78,7 @@ def test_atomic_open_holds_its_temp_while_writing(tmp_path):
         fh.write("x" * 1000)
         fh.flush()
         (tmp,) = [p for p in tmp_path.iterdir() if p.name.startswith(".a.txt.")]
-        assert _is_locked(tmp) and _cleanup_elsewhere(tmp_path) == 0 and tmp.exists()
+        assert _is_locked(tmp) and cleanup_elsewhere(tmp_path) == 0 and tmp.exists()
     assert target.read_text() == "x" * 1000 and not tmp.exists()
     with pytest.raises(RuntimeError):
         with atomic_open(target) as fh:
