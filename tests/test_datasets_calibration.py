@@ -52,7 +52,7 @@ def test_calibrate_finds_the_command_lag(tmp_path):
     c = calibrate(*_sightings(tmp_path))
     # weakly determined here (the simulated controller's commands change smoothly)
     assert 0.15 <= c["lag_s"] <= 0.4, c
-    assert c["lag_objective"]["0.0"] > c["lag_objective"][str(c["lag_s"])]
+    assert c["response_objective"]["0.0"] > c["response_objective"][str(c["lag_s"])]
     assert abs(c["omega_scale"] / 0.85 - 1) < 0.04, c
     # the loader fits at that lag always, and applies it only when asked
     cal = load_dataset("mrclam", tmp_path, robot=1).counts["calibration"]

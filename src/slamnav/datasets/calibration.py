@@ -47,14 +47,17 @@ CALIBRATION_DEFAULTS = {
     "v_max": 1.6,
     "max_pairs": 40000,       # per set, evenly thinned beyond (speed; deterministic)
     "max_lag_s": 0.6,         # command lag searched (calibrate)
+    "max_tau_s": 1.0,         # drive time constant searched (calibrate)
+    "turn_coef_max": 2.5,     # speed lost per rad/s of turn, s/rad, searched
 }
 
 
 class _Model:
     """Dead reckoning at the sighting times as a function of the scales."""
 
-    def __init__(self, odo, t_s):
+    def __init__(self, odo, t_s, turn_coef=0.0):
         t, v, w = odo[:, 0], odo[:, 1], odo[:, 2]
+        v = v * turn_speed_factor(w, turn_coef)
         dt = np.diff(t)
         self.t = t
         self.v, self.w, self.dt = v[:-1], w[:-1], dt
@@ -90,6 +93,27 @@ class _Model:
         return np.interp(self.ts, tb, x), np.interp(self.ts, tb, y)
 
 
+def turn_speed_factor(w, turn_coef):
+    """Actual/commanded speed while turning at commanded ``w``: max(0, 1 - c·|w|).
+
+    Differential-drive robots lose speed in turns (MRCLAM, against Vicon: 1.03-1.05 of
+    the command straight, 0.89-0.90 at 0.05-0.2 rad/s, 0.60-0.70 at 0.2-0.5 rad/s on
+    all ten robots of Datasets 1 and 2).
+    """
+    return np.clip(1.0 - float(turn_coef) * np.abs(np.asarray(w, float)), 0.0, None)
+
+
+def response(odo, lag_s=0.0, tau_s=0.0):
+    """Commands as the drive executes them: a first-order response (``tau_s``), then
+    a dead time (``lag_s``). ``odo`` is (t, v, ω) rows; a new array is returned."""
+    from .odometry import first_order_response
+    o = np.array(odo, float)
+    if tau_s > 0:
+        o[:, 1:] = first_order_response(o[:, 0], o[:, 1:], tau_s)
+    o[:, 0] += lag_s
+    return o
+
+
 def _pairs(t, max_dt):
     """Index pairs (i, j), t_i < t_j <= t_i + max_dt (t sorted)."""
     hi = np.searchsorted(t, t + max_dt, side="right")
@@ -117,67 +141,80 @@ def _residual_d2(model, I, J, r, b, kv, kw, pos, sb, sr):
     return (nb / sb) ** 2 + (nr / sr) ** 2
 
 
-def calibrate(odo, sightings, *, lag_s="auto", **options):
-    """Estimate ``omega_scale``, ``v_scale`` and the command lag from a log.
+def calibrate(odo, sightings, *, lag_s="auto", tau_s=0.0, turn_coef=0.0, **options):
+    """Estimate ``omega_scale``, ``v_scale``, the drive's response and the speed lost
+    in turns from a log.
 
-    The robot executes a command ``lag_s`` after its time stamp (the drive's response
-    and the resampling's alignment): with ``lag_s="auto"`` the lag on a 0.1 s grid over
-    [0, ``max_lag_s``], refined to 0.05 s, that minimises the objective over all pairs
-    (on thinned pairs), then the scales at that lag. On MRCLAM Datasets 1 and 2 the
-    objective falls clearly from 0 to 0.2-0.3 s and rises again beyond 0.4 s; at lag 0
-    the turn scale comes out 0.03-0.07 low (pairs at the start of a turn see less
-    turn than commanded).
+    The drive executes a command through a first-order response with time constant
+    ``tau_s`` (it reaches a step to 63 % after ``tau_s``), ``lag_s`` after its time
+    stamp. One of the two may be ``"auto"``: it is found on a 0.1 s grid over
+    [0, ``max_lag_s``] (lag) or [0, ``max_tau_s``] (time constant), refined to 0.05 s,
+    as the value that minimises the objective over all pairs (on thinned pairs); the
+    scales are then fitted at it. On MRCLAM Datasets 1 and 2 a dead time of 0.3 s and
+    a time constant of 0.2-0.4 s explain the sightings about equally well (the
+    objective falls from 0 and rises again beyond); fitted at neither, the turn scale
+    comes out 0.03-0.10 low, because pairs at the start of a turn see less turn than
+    commanded.
 
     Parameters
     ----------
     odo, sightings, **options
         As :func:`fit_scales`.
-    lag_s : float or "auto"
+    lag_s, tau_s : float or "auto"
+        Dead time and time constant, s (not both "auto").
+    turn_coef : float or "auto"
+        As :func:`fit_scales`.
 
     Returns
     -------
     dict
-        :func:`fit_scales`'s result plus ``lag_s`` (s) and ``lag_objective`` (per lag
-        tried).
+        :func:`fit_scales`'s result plus ``lag_s`` and ``tau_s`` (s) and
+        ``response_objective`` (per value of the searched one tried).
     """
     odo = np.asarray(odo, float)
+    if lag_s == "auto" and tau_s == "auto":
+        raise ValueError("estimate the dead time or the time constant, not both")
     max_lag = float(options.pop("max_lag_s", CALIBRATION_DEFAULTS["max_lag_s"]))
+    max_tau = float(options.pop("max_tau_s", CALIBRATION_DEFAULTS["max_tau_s"]))
     tried = {}
-    if lag_s == "auto":
+    which = "lag" if lag_s == "auto" else "tau" if tau_s == "auto" else None
+    fixed = {"lag": 0.0 if lag_s == "auto" else float(lag_s),
+             "tau": 0.0 if tau_s == "auto" else float(tau_s)}
+
+    def executed(p):
+        lag, tau = (p, fixed["tau"]) if which == "lag" else (fixed["lag"], p)
+        return response(odo, lag, tau)
+
+    if which:
         cheap = dict(options, max_pairs=8000, fit_v=False)
-        # the turn scale over the full range once; each lag then searches near it
-        o2 = odo.copy()
-        o2[:, 0] += 0.2
-        kw0 = fit_scales(o2, sightings, **cheap)["omega_scale"]
+        # the turn scale over the full range once; each value then searches near it
+        kw0 = fit_scales(executed(0.2), sightings, **cheap)["omega_scale"]
         if kw0 is not None:
             lo = max(CALIBRATION_DEFAULTS["omega_min"], kw0 - 0.15)
             cheap.update(omega_min=lo, omega_max=kw0 + 0.15)
 
-        def obj(tau):
-            key = round(tau, 3)
+        def obj(p):
+            key = round(p, 3)
             if key not in tried:
-                o2 = odo.copy()
-                o2[:, 0] += tau
-                tried[key] = fit_scales(o2, sightings, **cheap)["objective_all"]
+                tried[key] = fit_scales(executed(p), sightings, **cheap)["objective_all"]
             return tried[key]
 
-        grid = np.arange(0.0, max_lag + 1e-9, 0.1)
+        top = max_lag if which == "lag" else max_tau
+        grid = np.arange(0.0, top + 1e-9, 0.1)
         best = float(grid[int(np.argmin([obj(g) for g in grid]))])
-        fine = [g for g in (best - 0.05, best, best + 0.05) if 0.0 <= g <= max_lag]
-        lag = float(fine[int(np.argmin([obj(g) for g in fine]))])
+        fine = [g for g in (best - 0.05, best, best + 0.05) if 0.0 <= g <= top]
+        fixed[which] = float(fine[int(np.argmin([obj(g) for g in fine]))])
         if kw0 is not None:
             options = dict(options, omega_min=cheap["omega_min"], omega_max=cheap["omega_max"])
-    else:
-        lag = float(lag_s)
-    o2 = odo.copy()
-    o2[:, 0] += lag
-    out = fit_scales(o2, sightings, **options)
-    out["lag_s"] = round(lag, 3)
-    out["lag_objective"] = {str(k): v for k, v in sorted(tried.items())}
+    out = fit_scales(response(odo, fixed["lag"], fixed["tau"]), sightings,
+                     turn_coef=turn_coef, **options)
+    out["lag_s"] = round(fixed["lag"], 3)
+    out["tau_s"] = round(fixed["tau"], 3)
+    out["response_objective"] = {str(k): v for k, v in sorted(tried.items())}
     return out
 
 
-def fit_scales(odo, sightings, *, fit_v=True, **options):
+def fit_scales(odo, sightings, *, fit_v=True, turn_coef=0.0, **options):
     """Estimate ``omega_scale`` and ``v_scale`` from odometry commands and sightings.
 
     Parameters
@@ -186,13 +223,18 @@ def fit_scales(odo, sightings, *, fit_v=True, **options):
         (t s, v m/s, ω rad/s) command samples, each held until the next.
     sightings : ndarray, shape (M, 3)
         (t s, range m, bearing rad) of static features, no ids, time-sorted.
+    fit_v : bool
+        Fit ``v_scale`` (else 1).
+    turn_coef : float or "auto"
+        The speed lost in turns (:func:`turn_speed_factor`); "auto" fits it on the
+        pairs through turns, after the scales, on [0, ``turn_coef_max``].
     **options
         Overrides of :data:`CALIBRATION_DEFAULTS`.
 
     Returns
     -------
     dict
-        ``omega_scale``, ``v_scale`` (actual / commanded), ``pairs`` (candidates),
+        ``omega_scale``, ``v_scale`` (actual / commanded), ``v_turn_coef``, ``pairs`` (candidates),
         ``inliers`` (pairs with d² < c² at the estimate), ``turning_inliers`` (those
         with a commanded heading change > 0.1 rad: the support of ``omega_scale``),
         ``objective_per_pair`` and the settings used. ``omega_scale`` is None when no
@@ -201,13 +243,24 @@ def fit_scales(odo, sightings, *, fit_v=True, **options):
     o = dict(CALIBRATION_DEFAULTS)
     o.update({k: float(v) for k, v in options.items() if v is not None})
     o.pop("max_lag_s", None)
+    o.pop("max_tau_s", None)
     odo = np.asarray(odo, float)
     sg = np.asarray(sightings, float).reshape(-1, 3)
     sg = sg[np.argsort(sg[:, 0], kind="stable")]
     sg = sg[(sg[:, 0] >= odo[0, 0]) & (sg[:, 0] <= odo[-1, 0])]
     ts, r, b = sg[:, 0], sg[:, 1], sg[:, 2]
     I, J = _pairs(ts, max(o["max_dt_s"], o["straight_dt_s"]))
-    model = _Model(odo, ts)
+    fit_c = turn_coef == "auto"
+    c_now = 0.0 if fit_c else float(turn_coef)
+    models = {}
+
+    def model_c(c):
+        k = round(c, 6)
+        if k not in models:
+            models[k] = _Model(odo, ts, c)
+        return models[k]
+
+    model = model_c(c_now)
     # pairs with no motion between them fit every scale: they only cost time
     moved = (np.abs(model.th_s[J] - model.th_s[I]) > 1e-3) | (
         np.abs(np.interp(ts[J], odo[:, 0], np.cumsum(np.abs(odo[:, 1]) * np.r_[0, np.diff(
@@ -235,17 +288,18 @@ def fit_scales(odo, sightings, *, fit_v=True, **options):
     sb, sr, c2 = o["sigma_b_rad"], o["sigma_r_m"], o["trunc_d2"]
     cache = {}
 
-    def pos(kw):
-        k = round(kw, 6)
+    def pos(kw, c):
+        k = (round(kw, 6), round(c, 6))
         if k not in cache:
-            cache[k] = model.positions(kw)
+            cache[k] = model_c(c).positions(kw)
         return cache[k]
 
     sub = {k: (I[m], J[m]) for k, m in sets.items()}
 
-    def cost(kv, kw, which):
+    def cost(kv, kw, which, c=None):
+        c = c_now if c is None else c
         Ii, Jj = sub[which]
-        d2 = _residual_d2(model, Ii, Jj, r, b, kv, kw, pos(kw), sb, sr)
+        d2 = _residual_d2(model, Ii, Jj, r, b, kv, kw, pos(kw, c), sb, sr)
         return float(np.sum(np.minimum(d2, c2)))
 
     def search(f, lo, hi, steps):
@@ -262,7 +316,7 @@ def fit_scales(odo, sightings, *, fit_v=True, **options):
     out = {"pairs": int(I.size), "settings": o}
     turning = sets["w"] & (dth_c > 0.1)
     if not (sets["w"].any() or sets["v"].any()):
-        out.update(omega_scale=None, v_scale=None, inliers=0, turning_inliers=0,
+        out.update(omega_scale=None, v_scale=None, v_turn_coef=None, inliers=0, turning_inliers=0,
                    straight_inliers=0, objective_all=float(c2))
         return out
     kv = kw = 1.0
@@ -276,17 +330,25 @@ def fit_scales(odo, sightings, *, fit_v=True, **options):
         if sets["w"].any():
             kw = search(lambda w: cost(kv, w, "w"), max(o["omega_min"], kw - 0.02),
                         min(o["omega_max"], kw + 0.02), (0.002, 0.001))
-    d2 = _residual_d2(model, I, J, r, b, kv, kw, pos(kw), sb, sr)
-    d2a = _residual_d2(model, I0, J0, r, b, kv, kw, pos(kw), sb, sr)
+    if fit_c and sets["w"].any():
+        # the speed through turns, at the straight-line speed scale, then the turn again
+        c_now = search(lambda c: cost(kv, kw, "w", c), 0.0, o["turn_coef_max"],
+                       (0.1, 0.02, 0.005))
+        kw = search(lambda w: cost(kv, w, "w"), max(o["omega_min"], kw - 0.04),
+                    min(o["omega_max"], kw + 0.04), (0.004, 0.001))
+    d2 = _residual_d2(model, I, J, r, b, kv, kw, pos(kw, c_now), sb, sr)
+    d2a = _residual_d2(model, I0, J0, r, b, kv, kw, pos(kw, c_now), sb, sr)
     out["objective_all"] = float(np.mean(np.minimum(d2a, c2))) if d2a.size else 0.0
     inl = d2 < c2
-    out.update(omega_scale=round(kw, 3), v_scale=round(kv, 3),
+    out.update(omega_scale=round(kw, 3), v_scale=round(kv, 3), v_turn_coef=round(c_now, 3),
                inliers=int((inl & sets["w"]).sum()),
                turning_inliers=int((inl & turning).sum()),
                straight_inliers=int((inl & sets["v"]).sum()),
                objective_per_pair=float(np.mean(np.minimum(d2, c2))))
     if out["turning_inliers"] == 0:
         out["omega_scale"] = None
+        if fit_c:
+            out["v_turn_coef"] = None
     if out["straight_inliers"] == 0:
         out["v_scale"] = None
     return out

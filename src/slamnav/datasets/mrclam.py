@@ -28,7 +28,8 @@ from ..types import Obs
 from .options import merge_options
 from .base import (Dataset, GroundTruth, check_increasing, merge_by_time, need_file,
                    need_folder, params_from, read_table)
-from .odometry import arc_increment, arc_increment_jac, fill_cuts, hold_grid, merge_steps
+from .calibration import turn_speed_factor
+from .odometry import first_order_response, arc_increment, arc_increment_jac, fill_cuts, hold_grid, merge_steps
 
 #: Odometry from the velocity COMMANDS (they are not measured).
 #: * ``omega_scale`` (actual/commanded turn rate): ``"auto"`` = estimated from this
@@ -61,6 +62,8 @@ DEFAULTS = {
     "v_scale": 1.0,               # actual/commanded speed; "auto" = from the log
     "omega_scale": "auto",        # actual/commanded turn rate; "auto" = from the log
     "odom_lag_s": 0.0,            # a command acts this much later; "auto" = from the log
+    "odom_tau_s": "auto",         # the drive's time constant; "auto" = from the log
+    "v_turn_coef": 1.14,          # speed lost in turns, v·(1 - c·|ω|), s/rad; "auto" = from the log
     "erratum_tol_m": 0.5,         # sightings this close (median) count as "on" a landmark
     "fix_erratum": 1.0,           # 0 = report only
 }
@@ -73,7 +76,7 @@ DEFAULTS = {
 #: 5, known ids: heading NEES median 738, RMS 1.81 m); with FEJ the median is 1.2 and
 #: the RMS 0.78 m (every robot improves; see docs/benchmarks.md).
 #: options that may be "auto" (estimated from the log)
-AUTO_KEYS = ("v_scale", "omega_scale", "odom_lag_s")
+AUTO_KEYS = ("v_scale", "omega_scale", "odom_lag_s", "odom_tau_s", "v_turn_coef")
 SLAM_DEFAULTS = {"sigma_range_m": 0.15, "sigma_bearing_rad": 0.035, "fej": True}
 
 
@@ -169,7 +172,7 @@ def detect_swaps(sightings, lm_subjects, lm_xy, tol_m):
 
 
 def resolve_scales(odo, sightings, opts) -> dict:
-    """``omega_scale`` and ``v_scale`` to use: the given numbers, or estimated.
+    """The odometry model to use: the given numbers, or estimated from the log.
 
     Parameters
     ----------
@@ -184,26 +187,36 @@ def resolve_scales(odo, sightings, opts) -> dict:
     Returns
     -------
     dict
-        ``omega_scale``, ``v_scale``, ``odom_lag_s`` (floats), ``estimated`` (keys estimated),
-        ``source`` per key, and the calibration's support counts when it ran.
+        ``omega_scale``, ``v_scale``, ``odom_lag_s``, ``odom_tau_s``, ``v_turn_coef``
+        (floats), ``estimated`` (keys estimated), ``source`` per key, and the
+        calibration's support counts when it ran.
     """
     auto = [k for k in AUTO_KEYS if opts[k] == "auto"]
     out = {"estimated": auto, "source": {k: ("log" if k in auto else "option")
                                          for k in AUTO_KEYS}}
     if auto:
         from .calibration import calibrate
-        # the scales are fitted at the lag that explains the sightings best, whether
-        # or not that lag is applied to the odometry (odom_lag_s): at lag 0 the fit
-        # sees less turn than commanded at every turn's start
-        c = calibrate(odo, sightings, lag_s="auto")
-        out["fitted_lag_s"] = c["lag_s"]
+        lag, tau = opts["odom_lag_s"], opts["odom_tau_s"]
+        if lag == "auto" and tau == "auto":
+            raise InputError("estimate odom_lag_s or odom_tau_s from the log, not both "
+                             "(set one to a number)", key="odom_lag_s")
+        # the scales are fitted with the drive response the odometry gets; with no
+        # response model at all they are fitted at the best dead time anyway (not
+        # applied): at none, the fit sees less turn than commanded at every turn's start
+        fit_only = lag == 0 and tau == 0
+        c = calibrate(odo, sightings, lag_s="auto" if fit_only else lag, tau_s=tau,
+                      turn_coef=opts["v_turn_coef"],
+                      fit_v=opts["v_scale"] == "auto")
+        out["fitted_lag_s"], out["fitted_tau_s"] = c["lag_s"], c["tau_s"]
         out.update({k: c[k] for k in ("pairs", "inliers", "turning_inliers",
                                       "straight_inliers")})
-        c["odom_lag_s"] = c["lag_s"]
+        c["odom_lag_s"] = 0.0 if fit_only else c["lag_s"]
+        c["odom_tau_s"] = c["tau_s"]
         for k in AUTO_KEYS:
             if k in auto:
-                # no turn seen with a feature in view: nothing to estimate from
-                out[k] = float(c[k]) if c[k] is not None else 1.0
+                # nothing seen to estimate from: the nominal model (no scale, no coupling)
+                nominal = 1.0 if k.endswith("scale") else 0.0
+                out[k] = float(c[k]) if c[k] is not None else nominal
                 if c[k] is None:
                     out["source"][k] = "nominal (nothing to estimate from)"
     for k in AUTO_KEYS:
@@ -236,8 +249,9 @@ def load(path, *, robot: int = 1, known_ids: bool = False, **options) -> Dataset
     for k in ("v_scale", "omega_scale"):
         if opts[k] != "auto" and not opts[k] > 0:
             raise InputError(f"must be > 0 (got {opts[k]!r})", key=k)
-    if opts["odom_lag_s"] != "auto" and not 0 <= opts["odom_lag_s"] <= 5:
-        raise InputError(f"must be in [0, 5] s (got {opts['odom_lag_s']!r})", key="odom_lag_s")
+    for k, hi in (("odom_lag_s", 5.0), ("odom_tau_s", 5.0), ("v_turn_coef", 10.0)):
+        if opts[k] != "auto" and not 0 <= opts[k] <= hi:
+            raise InputError(f"must be in [0, {hi:g}] (got {opts[k]!r})", key=k)
     folder = need_folder(path)
     robots = robots_in(folder)
     if not robots:
@@ -305,10 +319,12 @@ def load(path, *, robot: int = 1, known_ids: bool = False, **options) -> Dataset
     cal = resolve_scales(odo, m[:, [0, 2, 3]], opts)
     counts["calibration"] = cal
     if cal.get("estimated"):
-        notes.append(f"odometry scales from the log (no ground truth): omega_scale "
-                     f"{cal['omega_scale']}, v_scale {cal['v_scale']} (fitted at a command "
-                     f"lag of {cal['fitted_lag_s']} s; lag applied {cal['odom_lag_s']} s) "
+        est = ", ".join(f"{k} {cal[k]:g}" for k in cal["estimated"])
+        notes.append(f"odometry model from the log (no ground truth): {est} "
                      f"({cal.get('turning_inliers', 0)} feature pairs through turns)")
+    if cal["odom_tau_s"] > 0:
+        odo = odo.copy()
+        odo[:, 1:] = first_order_response(odo[:, 0], odo[:, 1:], cal["odom_tau_s"])
     if cal["odom_lag_s"] > 0:
         # each command acts odom_lag_s after its stamp; nothing acts before the first
         lagged = odo.copy()
@@ -318,6 +334,7 @@ def load(path, *, robot: int = 1, known_ids: bool = False, **options) -> Dataset
     grid, idx = hold_grid(odo[:, 0], cuts, t_start, t_end)
     dt = np.diff(grid)
     v, w = odo[idx, 1] * cal["v_scale"], odo[idx, 2] * cal["omega_scale"]
+    v = v * turn_speed_factor(odo[idx, 2], cal["v_turn_coef"])
     s, dth = v * dt, w * dt
     deltas = arc_increment(s, dth)
     period = float(np.median(np.diff(odo[:, 0])))

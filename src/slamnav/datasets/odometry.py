@@ -69,6 +69,44 @@ def _sinc_cosc(u):
     return sinc, cosc, dsinc, dcosc
 
 
+def first_order_response(t, u, tau_s):
+    """What a drive with a first-order response does with held commands.
+
+    The actual value follows the command with time constant ``tau_s``
+    (du/dt = (command - u) / tau): a step is reached to 63 % after ``tau_s``, so the
+    robot turns and drives less than commanded just after every change.
+
+    Parameters
+    ----------
+    t : ndarray, shape (K,)
+        Sample times, s, non-decreasing; each command is held until the next.
+    u : ndarray, shape (K,) or (K, m)
+        Commands; the response starts at the first command.
+    tau_s : float
+        Time constant, s; 0 returns ``u`` unchanged.
+
+    Returns
+    -------
+    ndarray, like ``u``
+        The response at the sample times (exact for held commands).
+    """
+    u = np.asarray(u, float)
+    if not tau_s > 0:
+        return u.copy()
+    a = 1.0 - np.exp(-np.diff(np.asarray(t, float)) / float(tau_s))
+    y = np.empty_like(u)
+    y[0] = u[0]
+    if a.size and np.ptp(a) <= 1e-6 * a[0]:
+        # uniform sampling (resampled logs; gains equal to 1e-6): the recursion as a filter
+        from scipy.signal import lfilter
+        c = float(a[0])
+        y[1:], _ = lfilter([c], [1.0, c - 1.0], u[:-1], axis=0, zi=((1.0 - c) * u[:1]))
+        return y
+    for k in range(1, len(u)):          # uneven sampling: the recursion itself
+        y[k] = y[k - 1] + a[k - 1] * (u[k - 1] - y[k - 1])
+    return y
+
+
 # ---------------------------------------------------------------- car model
 
 def car_arc(ve, steer, dt, wheelbase_m, encoder_offset_m):
