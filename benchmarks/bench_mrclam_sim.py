@@ -47,27 +47,33 @@ def main(argv=None):
         except json.JSONDecodeError:
             overrides[k] = v
     rows = []
-    print("| seed | ω scale true / est | v scale true / est | lag true / est, s | RMS, m | "
-          "DR RMS, m | landmarks | ok |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("| seed | ω scale true / est | v scale true / est | lag true / est, s | "
+          "τ true / est, s | turn coef true / est | RMS, m | DR RMS, m | landmarks | ok |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     with tempfile.TemporaryDirectory(prefix="mrclam_sim_") as tmp:
         for seed in range(a.first_seed, a.first_seed + a.seeds):
             rng = np.random.default_rng(seed)
             kw, kv, lag = rng.uniform(0.75, 1.12), rng.uniform(0.9, 1.1), rng.uniform(0, 0.4)
+            # drive response and speed lost in turns, around what MRCLAM's robots show
+            tau, tc = rng.uniform(0, 0.5), rng.uniform(0.9, 1.4)
             d = Path(tmp) / f"s{seed}"
             write_mrclam_like(d, rng, omega_scale=kw, v_scale=kv, odom_lag_s=lag,
-                              duration_s=a.duration)
+                              drive_tau_s=tau, v_turn_coef=tc, duration_s=a.duration)
             ds = load_dataset("mrclam", d, robot=1)
             res = run_dataset(ds, dataset_settings(ds, overrides))
             m, c = res.metrics, ds.counts["calibration"]
             ok = m["ate_rmse_m"] <= 0.5 and m["landmarks_mapped"] <= 20
             rows.append({"seed": seed, "omega_scale": kw, "v_scale": kv, "lag": lag,
-                         "est": {k: c.get(k) for k in ("omega_scale", "v_scale", "fitted_lag_s")},
+                         "tau": tau, "v_turn_coef": tc,
+                         "est": {k: c.get(k) for k in ("omega_scale", "v_scale", "fitted_lag_s",
+                                                 "odom_tau_s", "v_turn_coef")},
                          "rmse_m": m["ate_rmse_m"],
                          "dr_rmse_m": m["dead_reckoning"]["ate_rmse_m"],
                          "landmarks": m["landmarks_mapped"], "ok": ok})
             print(f"| {seed} | {kw:.3f} / {c['omega_scale']:.3f} | {kv:.3f} / {c['v_scale']:.3f}"
-                  f" | {lag:.2f} / {c.get('fitted_lag_s', 0.0):.2f} | {m['position']['rmse_m']:.2f} | "
+                  f" | {lag:.2f} / {c.get('fitted_lag_s', 0.0):.2f} | {tau:.2f} / "
+                  f"{c['odom_tau_s']:.2f} | {tc:.2f} / {c['v_turn_coef']:.2f} | "
+                  f"{m['position']['rmse_m']:.2f} | "
                   f"{m['dead_reckoning']['rmse_m']:.2f} | {m['landmarks_mapped']} | "
                   f"{'yes' if ok else 'NO'} |")
             sys.stdout.flush()

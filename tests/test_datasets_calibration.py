@@ -54,11 +54,62 @@ def test_calibrate_finds_the_command_lag(tmp_path):
     assert 0.15 <= c["lag_s"] <= 0.4, c
     assert c["response_objective"]["0.0"] > c["response_objective"][str(c["lag_s"])]
     assert abs(c["omega_scale"] / 0.85 - 1) < 0.04, c
-    # the loader fits at that lag always, and applies it only when asked
+    # the loader's default models the delay as the drive's time constant, fitted and
+    # applied; a dead time instead when asked (then not both)
     cal = load_dataset("mrclam", tmp_path, robot=1).counts["calibration"]
-    assert cal["fitted_lag_s"] == c["lag_s"] and cal["odom_lag_s"] == 0.0
-    cal = load_dataset("mrclam", tmp_path, robot=1, odom_lag_s="auto").counts["calibration"]
-    assert cal["odom_lag_s"] == c["lag_s"]
+    assert cal["odom_lag_s"] == 0.0 and 0.15 <= cal["odom_tau_s"] <= 0.5, cal
+    cal = load_dataset("mrclam", tmp_path, robot=1, odom_lag_s="auto",
+                       odom_tau_s=0).counts["calibration"]
+    assert cal["odom_lag_s"] == c["lag_s"] and cal["odom_tau_s"] == 0.0
+    with pytest.raises(InputError, match="not both"):
+        load_dataset("mrclam", tmp_path, robot=1, odom_lag_s="auto")
+
+
+@pytest.fixture(scope="module")
+def drive_sim(tmp_path_factory):
+    """A recording whose drive responds with tau = 0.4 s and loses speed in turns."""
+    d = tmp_path_factory.mktemp("drive")
+    write_mrclam_like(d, np.random.default_rng(21), omega_scale=0.9, duration_s=400.0,
+                      drive_tau_s=0.4, v_turn_coef=1.2)
+    return d
+
+
+def test_calibrate_finds_the_drive_time_constant(drive_sim):
+    c = calibrate(*_sightings(drive_sim), lag_s=0.0, tau_s="auto")
+    assert 0.25 <= c["tau_s"] <= 0.55, c
+    assert c["response_objective"]["0.0"] > c["response_objective"][str(c["tau_s"])]
+    assert abs(c["omega_scale"] / 0.9 - 1) < 0.03, c
+    with pytest.raises(ValueError, match="not both"):
+        calibrate(*_sightings(drive_sim), lag_s="auto", tau_s="auto")
+
+
+def test_calibrate_turn_coefficient_is_found_roughly(drive_sim):
+    # weakly determined (noisy on real data: the loader's default is a fixed value)
+    c = calibrate(*_sightings(drive_sim), lag_s=0.0, tau_s=0.4, turn_coef="auto")
+    assert 0.6 <= c["v_turn_coef"] <= 1.8, c
+    fixed = calibrate(*_sightings(drive_sim), lag_s=0.0, tau_s=0.4, turn_coef=0.5)
+    assert fixed["v_turn_coef"] == 0.5
+
+
+def test_drive_model_makes_the_odometry_closer(drive_sim):
+    """The loader's drive model (tau from the log, the turn coefficient) gives ODOM
+    increments nearer the true motion than the bare commands do."""
+    from slamnav.geometry import interpolate_poses, wrap_angle
+
+    def err(**o):
+        ds = load_dataset("mrclam", drive_sim, robot=1, **o)
+        od = [r for r in ds.records if hasattr(r, "delta")]
+        t = np.array([ds.start_t] + [r.t for r in od])
+        T = interpolate_poses(ds.truth.t, np.column_stack([ds.truth.xy, ds.truth.th]), t)
+        d = np.diff(T[:, :2], axis=0)
+        c, s_ = np.cos(T[:-1, 2]), np.sin(T[:-1, 2])
+        true = np.column_stack([c * d[:, 0] + s_ * d[:, 1], -s_ * d[:, 0] + c * d[:, 1]])
+        D = np.array([r.delta for r in od])
+        e_xy = np.sum((D[:, :2] - true) ** 2)
+        e_th = np.sum(wrap_angle(D[:, 2] - np.diff(T[:, 2])) ** 2)
+        return e_xy, e_th
+    bare, model = err(odom_tau_s=0, v_turn_coef=0), err(v_turn_coef=1.2)
+    assert model[0] < 0.8 * bare[0] and model[1] < 0.8 * bare[1], (model, bare)
 
 
 def test_calibrate_ignores_gross_range_errors(tmp_path):
@@ -85,13 +136,15 @@ def test_loader_auto_default_records_the_calibration(sims):
     cal = ds.counts["calibration"]
     assert cal["v_scale"] == 1.0
     both = load_dataset("mrclam", d, robot=1, v_scale="auto").counts["calibration"]
-    assert both["estimated"] == ["v_scale", "omega_scale"] and both["v_scale"] != 1.0
-    assert cal["estimated"] == ["omega_scale"]
-    assert cal["fitted_lag_s"] <= 0.1        # the simulation has no lag
+    assert both["estimated"] == ["v_scale", "omega_scale", "odom_tau_s"]
+    assert both["v_scale"] != 1.0
+    assert cal["estimated"] == ["omega_scale", "odom_tau_s"]
+    assert cal["odom_tau_s"] <= 0.1          # the simulation has no delay
     assert cal["odom_lag_s"] == 0.0          # not applied unless asked
     assert abs(cal["omega_scale"] / 0.75 - 1) < 0.03
-    assert any("odometry scales from the log" in n for n in ds.notes)
-    fixed = load_dataset("mrclam", d, robot=1, omega_scale=0.9, v_scale=1.0, odom_lag_s=0)
+    assert any("odometry model from the log" in n for n in ds.notes)
+    fixed = load_dataset("mrclam", d, robot=1, omega_scale=0.9, v_scale=1.0, odom_lag_s=0,
+                         odom_tau_s=0)
     assert fixed.counts["calibration"]["estimated"] == []
     assert fixed.counts["calibration"]["omega_scale"] == 0.9
 
@@ -168,3 +221,25 @@ def test_calibrate_log_names_a_malformed_line_and_api_matches_the_command(tmp_pa
     res = sn.calibrate(str(log / "log.txt"))
     assert json.loads(out.read_text())["results"] == json.loads(json.dumps(res))
     assert f"omega_scale {res['log']['omega_scale']}" in capsys.readouterr().out
+
+
+def test_first_order_response_step_and_uneven_sampling():
+    from slamnav.datasets.odometry import first_order_response
+    t = np.arange(0, 3, 0.02)
+    u = np.where(t >= 1.0, 0.4, 0.0)
+    y = first_order_response(t, u, 0.3)
+    # held step from t = 1: 0.4 (1 - exp(-(t - 1) / tau)) at the sample times
+    k = t > 1.0 + 1e-9
+    assert np.allclose(y[k], 0.4 * (1 - np.exp(-(t[k] - 1.0) / 0.3)), atol=1e-12)
+    assert np.all(y[t <= 1.0] == 0.0)
+    # uneven sampling goes through the recursion and agrees with the even filter
+    t2 = t.copy()
+    t2[10] += 1e-4
+    y2 = first_order_response(t2, np.column_stack([u, -u]), 0.3)
+    assert np.allclose(y2[:, 0], y, atol=1e-3) and np.allclose(y2[:, 1], -y, atol=1e-3)
+    assert np.array_equal(first_order_response(t, u, 0.0), u)
+
+
+def test_turn_speed_factor():
+    from slamnav.datasets.calibration import turn_speed_factor
+    assert np.allclose(turn_speed_factor([0.0, 0.2, -0.2, 2.0], 1.14), [1.0, 0.772, 0.772, 0.0])

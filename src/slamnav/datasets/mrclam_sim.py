@@ -8,7 +8,9 @@ real lab), its camera sees ±31° up to ``max_range_m``, other robots drive arou
 hide tubes behind them and are sighted themselves (with their own barcodes, which the
 loader drops). The odometry file holds the COMMANDS; the robot actually moves at
 ``omega_scale`` × the commanded turn rate and ``v_scale`` × the commanded speed (plus
-noise), ``odom_lag_s`` after the command's stamp, none of which the file says. Range noise is heavy-tailed: Gaussian plus a
+noise), ``odom_lag_s`` after the command's stamp, through a first-order response with
+time constant ``drive_tau_s``, losing ``v_turn_coef`` · |ω| of its speed in turns (as
+MRCLAM's robots do), none of which the file says. Range noise is heavy-tailed: Gaussian plus a
 fraction ``gross_frac`` of gross errors (uniform ±``gross_m``).
 """
 
@@ -44,6 +46,8 @@ SIM_DEFAULTS = {
     "sigma_v_frac": 0.05,        # actual speed noise, fraction of the command (per 1 s)
     "sigma_omega_frac": 0.05,
     "odom_lag_s": 0.0,           # a command acts this long after its time stamp
+    "drive_tau_s": 0.0,          # first-order response of the drive to the commands
+    "v_turn_coef": 0.0,          # speed lost in turns: v·max(0, 1 - c·|ω|)
 }
 
 _DT = 0.02
@@ -75,6 +79,8 @@ def _drive(rng, o, start, n):
     qv = o["sigma_v_frac"] * math.sqrt(1 - a * a)
     qw = o["sigma_omega_frac"] * math.sqrt(1 - a * a)
     lag = int(round(o["odom_lag_s"] / _DT))
+    g = 1.0 - math.exp(-_DT / o["drive_tau_s"]) if o["drive_tau_s"] > 0 else 1.0
+    ve = we = 0.0                                   # what the drive executes
     for k in range(n):
         poses[k] = x
         d = wp - x[:2]
@@ -88,6 +94,8 @@ def _drive(rng, o, start, n):
         ev = a * ev + qv * rng.standard_normal()
         ew = a * ew + qw * rng.standard_normal()
         v, w = cmd[k - lag] if k >= lag else (0.0, 0.0)
+        ve, we = ve + g * (v - ve), we + g * (w - we)
+        v, w = ve * max(0.0, 1.0 - o["v_turn_coef"] * abs(we)), we
         va, wa = v * o["v_scale"] * (1 + ev), w * o["omega_scale"] * (1 + ew)
         x = x + np.array([va * math.cos(x[2] + 0.5 * wa * _DT) * _DT,
                           va * math.sin(x[2] + 0.5 * wa * _DT) * _DT, wa * _DT])
