@@ -574,8 +574,8 @@ def field_run(map_, start, goal, settings=None, out=None, *, grid=None,
 
 
 def calibrate(source, path=None, *, robots=(), out=None) -> dict:
-    """Odometry scales and lag estimated from a log, without ground truth or landmark ids
-    (``slamnav calibrate``).
+    """Odometry scales and the drive's time constant estimated from a log, without ground
+    truth or landmark ids (``slamnav calibrate``).
 
     Parameters
     ----------

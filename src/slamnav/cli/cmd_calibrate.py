@@ -24,15 +24,16 @@ def command(what, path, robots, out):
     results = api.calibrate(what, path, robots=robots, out=out)
     for name, c in results.items():
         click.echo(f"{name}: omega_scale {c['omega_scale']}, v_scale {c['v_scale']}, "
-                   f"odom_lag_s {c['lag_s']} "
+                   f"odom_tau_s {c['tau_s']} "
                    f"({c.get('turning_inliers', 0)} sighting pairs through turns, "
                    f"{c.get('straight_inliers', 0)} on straight stretches)")
     if what == "mrclam" and len(results) == 1:
         c = next(iter(results.values()))
         if c["omega_scale"] is not None and c["v_scale"] is not None:
-            click.echo(f"  the loader's default uses: --loader omega_scale={c['omega_scale']} "
-                       f"(v_scale and the lag are fitted too; the defaults keep v_scale=1, "
-                       f"odom_lag_s=0: docs/real-data.md)")
+            click.echo(f"  the loader estimates omega_scale and odom_tau_s like this on every "
+                       f"load; to fix them: --loader omega_scale={c['omega_scale']} --loader "
+                       f"odom_tau_s={c['tau_s']} (v_scale is fitted too; the default keeps "
+                       f"v_scale=1: docs/real-data.md)")
     if out:
         click.echo(f"wrote {out}")
     return 0

@@ -381,7 +381,7 @@ def calibrate_log(path) -> dict:
     if len(odo) < 2 or not obs:
         raise InputError("need ODOM records and OBS records to calibrate", path=str(path))
     odo.append((t_prev, 0.0, 0.0))
-    return calibrate(np.array(odo), np.array(obs))
+    return calibrate(np.array(odo), np.array(obs), lag_s=0.0, tau_s="auto")
 
 
 def calibrate_mrclam(folder, robots=()) -> dict:
@@ -396,7 +396,7 @@ def calibrate_mrclam(folder, robots=()) -> dict:
     """
     from ..errors import InputError
     from .base import need_folder
-    from .mrclam import _read_robot, read_subjects, robots_in
+    from .mrclam import DEFAULTS, _read_robot, read_subjects, robots_in
 
     folder = need_folder(folder)
     found = robots_in(folder)
@@ -413,5 +413,7 @@ def calibrate_mrclam(folder, robots=()) -> dict:
         odo, mea, _ = _read_robot(folder, r)
         subj = np.array([b2s.get(int(b), -1) for b in mea[:, 1]], int)
         m = mea[np.isin(subj, lm_s)]
-        out[f"robot{r}"] = calibrate(odo, m[:, [0, 2, 3]])
+        # the loader's drive model: time constant from the log, the robots' turn loss
+        out[f"robot{r}"] = calibrate(odo, m[:, [0, 2, 3]], lag_s=0.0, tau_s="auto",
+                                     turn_coef=DEFAULTS["v_turn_coef"])
     return out
