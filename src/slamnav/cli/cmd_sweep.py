@@ -11,7 +11,7 @@ from ._options import FiniteRange, out_dir
 @click.argument("scenario", required=False)
 @click.option("--seeds", default=None,
               help="Seeds: A:B (A..B-1), A:B:STEP, N or N,M,... [default: the grid "
-                   "file's `seeds`, else 0:10].")
+                   "file's `seeds`, else 0 for --kind dataset, else 0:10].")
 @click.option("--set", "sets", multiple=True, metavar="KEY=VALUE",
               help="Override a scenario setting (dotted key, TOML value). A list "
                    "KEY=[a,b,c] sweeps those values; several lists sweep their product. "
@@ -19,8 +19,13 @@ from ._options import FiniteRange, out_dir
 @click.option("--grid", type=click.Path(dir_okay=False, path_type=str), default=None,
               help="TOML file of settings to sweep (lists = axes, [[case]] = explicit "
                    "combinations).")
-@click.option("--kind", type=click.Choice(["slam", "navigate", "mission"]), default="slam",
-              show_default=True, help="What one run does.")
+@click.option("--kind", type=click.Choice(["slam", "navigate", "mission", "dataset",
+                                          "mrclam-sim"]), default="slam",
+              show_default=True,
+              help="What one run does: simulate a scenario (slam, navigate, mission), or "
+                   "load a recorded dataset (dataset: SCENARIO is NAME:PATH or a study "
+                   "TOML file) or a simulated MRCLAM-format recording (mrclam-sim), "
+                   "filter and score it.")
 @click.option("--workers", type=click.IntRange(1, 1024), default=None,
               help="Local worker processes; 1 runs in this process [default: all cores].")
 @click.option("--scheduler", default=None, metavar="tcp://HOST:PORT",
@@ -46,6 +51,11 @@ def command(scenario, seeds, sets, grid, kind, workers, scheduler, timeout_s, ou
             save_runs, prob, figures, progress, dry_run):
     """Run SCENARIO (a bundled name or a TOML file) for every seed and parameter value.
 
+    With --kind dataset, SCENARIO is a recorded dataset, NAME:PATH (e.g.
+    mrclam:data/mrclam_dataset2) or a study TOML file ([dataset], [loader], [slam],
+    [perturb] tables), and --set sweeps dataset.robot, loader.*, slam.* and perturb.*
+    keys; --kind mrclam-sim makes a simulated MRCLAM recording from each seed.
+
     Every combination is validated before anything runs. Each finished run is saved
     on its own under OUT/runs/, so an interrupted sweep resumes where it stopped and
     the same sweep gives the same OUT/runs.csv whichever engine ran it.
@@ -59,6 +69,9 @@ def command(scenario, seeds, sets, grid, kind, workers, scheduler, timeout_s, ou
       slamnav sweep small-loop --seeds 0:20 --set "slam.association=[nn,jcbb]" \\
           --set "slam.gate_prob=[0.95,0.99]" --out results/assoc
       slamnav sweep --seeds 0:100 --scheduler tcp://10.0.0.5:8786 --out results/big
+      slamnav sweep --kind dataset mrclam:data/mrclam_dataset2 \\
+          --set "dataset.robot=[1,2]" --set "slam.association=[known,nn]" --out results/d2
+      slamnav sweep --kind mrclam-sim --seeds 0:50 --set slam.association=jcbb --out results/sim
     """
     import sys
 

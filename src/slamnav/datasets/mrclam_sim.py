@@ -21,7 +21,7 @@ import numpy as np
 
 from ..geometry import wrap_angle
 
-__all__ = ["write_mrclam_like", "SIM_DEFAULTS"]
+__all__ = ["write_mrclam_like", "write_drawn", "SIM_DEFAULTS", "STUDY_DRAWS"]
 
 SIM_DEFAULTS = {
     "duration_s": 600.0,
@@ -45,6 +45,10 @@ SIM_DEFAULTS = {
     "sigma_omega_frac": 0.05,
     "odom_lag_s": 0.0,           # a command acts this long after its time stamp
 }
+
+#: Options drawn per seed in the simulated study (``benchmarks/bench_mrclam_sim.py``,
+#: ``slamnav sweep --kind mrclam-sim``): key -> (low, high) of a uniform draw
+STUDY_DRAWS = {"omega_scale": (0.75, 1.12), "v_scale": (0.9, 1.1), "odom_lag_s": (0.0, 0.4)}
 
 _DT = 0.02
 
@@ -193,3 +197,37 @@ def write_mrclam_like(folder, rng: np.random.Generator, **options) -> dict:
                fmt=["%d", "%.6f", "%.6f", "%.6f", "%.6f"])
     o = {k: (list(v) if isinstance(v, tuple) else v) for k, v in o.items()}
     return {"settings": o, "counts": counts}
+
+
+def write_drawn(folder, rng: np.random.Generator, draws=None, **options) -> dict:
+    """Draw some options uniformly, then write a recording with the same generator.
+
+    The draws are made first, in the order of :data:`SIM_DEFAULTS` (whatever the order
+    of ``draws``), so a seed gives the same recording however the study is written down.
+
+    Parameters
+    ----------
+    folder : str or Path
+    rng : numpy.random.Generator
+    draws : dict, optional
+        Option -> (low, high); default :data:`STUDY_DRAWS`. A key also in
+        ``options`` raises.
+    **options
+        Fixed overrides of :data:`SIM_DEFAULTS`.
+
+    Returns
+    -------
+    dict
+        :func:`write_mrclam_like`'s, plus ``drawn`` (option -> value drawn).
+    """
+    draws = dict(STUDY_DRAWS if draws is None else draws)
+    bad = sorted(set(draws) - set(SIM_DEFAULTS))
+    if bad:
+        raise ValueError(f"unknown option(s) to draw: {bad}")
+    both = sorted(set(draws) & set(options))
+    if both:
+        raise ValueError(f"option(s) both fixed and drawn: {both}")
+    drawn = {k: float(rng.uniform(*draws[k])) for k in SIM_DEFAULTS if k in draws}
+    out = write_mrclam_like(folder, rng, **options, **drawn)
+    out["drawn"] = drawn
+    return out

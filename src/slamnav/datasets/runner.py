@@ -83,11 +83,25 @@ class DatasetRun:
                 f"{self.settings.association!r}{rms}, {len(self.run.map_ids)} landmarks)")
 
 
-def run_dataset(ds: Dataset, settings: SlamSettings, *, progress=None) -> DatasetRun:
+def run_dataset(ds: Dataset, settings: SlamSettings, *, progress=None,
+                score_start=None) -> DatasetRun:
     """EKF-SLAM on ``ds`` and its scores against the dataset's ground truth.
 
     The map is kept about 300 times over the run (for the landmarks-over-time figure
     and ``map_history.npz``).
+
+    Parameters
+    ----------
+    ds : Dataset
+    settings : SlamSettings
+    progress : callable, optional
+    score_start : ndarray, shape (3,), optional
+        The pose, in the truth's frame, the robot really started from: the scores
+        anchor the truth there. Default: where the filter (``settings.initial_pose``)
+        and dead reckoning (``ds.start_pose``) start. Give the true start when they
+        start from a deliberately wrong pose
+        (:func:`slamnav.datasets.validation.with_heading_error`), so that anchoring
+        does not rotate the truth onto the error.
     """
     from ..smoothing import run_backend
 
@@ -104,14 +118,15 @@ def run_dataset(ds: Dataset, settings: SlamSettings, *, progress=None) -> Datase
     known = settings.association == "known"
     ref = ds.truth.reference()
     metrics = dict(ref.evaluate(run.times, run.poses, covs=run.pose_covs,
-                                initial_pose=settings.initial_pose, map_ids=run.map_ids,
+                                initial_pose=(settings.initial_pose if score_start is None
+                                              else score_start), map_ids=run.map_ids,
                                 map_means=run.map_means, map_covs=run.map_covs,
                                 match_by_id=known, nis=run.nis,
                                 match_dist_m=MATCH_RADIUS_M.get(ds.name, 1.0)).scores)
     metrics["truth_kind"] = ds.truth.kind
     metrics["final_pose"] = [float(v) for v in run.poses[-1]]
-    metrics["dead_reckoning"] = trajectory_scores(ref.evaluate(dr_t, dr_p,
-                                                               initial_pose=ds.start_pose))
+    metrics["dead_reckoning"] = trajectory_scores(ref.evaluate(
+        dr_t, dr_p, initial_pose=ds.start_pose if score_start is None else score_start))
     metrics.update(dataset=ds.name, association=settings.association, backend=settings.backend,
                    landmarks_mapped=int(len(run.map_ids)), slam_wall_s=wall,
                    slam_cpu_s=cpu,

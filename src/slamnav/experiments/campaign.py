@@ -10,7 +10,8 @@ from typing import Any
 __all__ = ["DEFAULT_SCENARIO", "SweepOutcome", "run_campaign"]
 
 DEFAULT_SCENARIO = {"slam": "small-loop", "navigate": "default-mission",
-                    "mission": "default-mission"}
+                    "mission": "default-mission", "dataset": "dataset",
+                    "mrclam-sim": "mrclam-sim"}
 
 
 @dataclass
@@ -52,9 +53,11 @@ def run_campaign(kind: str, scenario: str | None, out_dir, *, seeds=None, sets=(
     Parameters
     ----------
     kind : str
-        "slam", "navigate" or "mission".
+        "slam", "navigate", "mission", "dataset" or "mrclam-sim".
     scenario : str, optional
-        Bundled name or TOML file (default :data:`DEFAULT_SCENARIO` of ``kind``).
+        Bundled name or TOML file (default :data:`DEFAULT_SCENARIO` of ``kind``); for
+        ``dataset`` ``NAME:PATH`` or a study TOML file, for ``mrclam-sim`` a study TOML
+        file (:mod:`.dataset_kind`).
     out_dir : path
         Sweep folder (reused: finished runs are skipped).
     seeds, sets, grid, save_runs

@@ -32,7 +32,20 @@ KINDS: dict[str, str] = {
     "slam": "slamnav.experiments.runners:run_slam_kind",
     "navigate": "slamnav.experiments.runners:run_navigate_kind",
     "mission": "slamnav.experiments.runners:run_mission_kind",
+    "dataset": "slamnav.experiments.dataset_kind:run_dataset_kind",
+    "mrclam-sim": "slamnav.experiments.dataset_kind:run_dataset_kind",
 }
+
+#: kind -> "module:function" resolving (scenario, dotted overrides) into its settings,
+#: for kinds whose scenario is not a simulated scenario (default: load_scenario)
+RESOLVERS: dict[str, str] = {
+    "dataset": "slamnav.experiments.dataset_kind:resolve_dataset",
+    "mrclam-sim": "slamnav.experiments.dataset_kind:resolve_mrclam_sim",
+}
+
+#: kind -> seeds when neither --seeds nor a grid file gives them (default 0..9): a
+#: real recording is the same for every seed unless a perturbation draws from it
+DEFAULT_SEEDS: dict[str, list[int]] = {"dataset": [0]}
 
 #: kind -> library function it needs (checked before a sweep starts)
 REQUIRES: dict[str, str] = {

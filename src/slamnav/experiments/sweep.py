@@ -41,7 +41,8 @@ from ..config.base import read_toml
 from ..errors import ConfigError, InputError
 from ..io.atomic import atomic_open, write_bytes, write_json, write_text
 from .engines import Engine, TaskLost, make_engine
-from .runners import KINDS, RunSpec, check_kind, execute_run
+from .runners import (DEFAULT_SEEDS, KINDS, RESOLVERS, RunSpec, check_kind, execute_run,
+                      resolve_runner)
 
 FORMAT = 1
 
@@ -342,12 +343,12 @@ def plan_sweep(scenario: str, seeds: Sequence[int], *, fixed: Mapping[str, Any] 
     cases : list of dict, optional
         Explicit combinations, multiplied with the axes.
     kind : str
-        ``slam``, ``navigate`` or ``mission``.
+        ``slam``, ``navigate``, ``mission``, ``dataset`` or ``mrclam-sim``.
     save : bool
         Keep a per-run result directory ``runs/<key>/``.
     resolve : callable, optional
-        ``resolve(scenario, overrides) -> settings``; default
-        :func:`slamnav.config.scenario.load_scenario`.
+        ``resolve(scenario, overrides) -> settings``; default the kind's
+        (:data:`.runners.RESOLVERS`), else :func:`slamnav.config.scenario.load_scenario`.
     runner : str, optional
         ``module:function`` replacing the kind's runner (for custom studies).
 
@@ -364,7 +365,8 @@ def plan_sweep(scenario: str, seeds: Sequence[int], *, fixed: Mapping[str, Any] 
             raise InputError(f"unknown kind {kind!r}; expected one of: {', '.join(KINDS)}",
                              key="--kind")
         runner = KINDS[kind]
-    resolve = resolve or _default_resolve
+    if resolve is None:
+        resolve = resolve_runner(RESOLVERS[kind]) if kind in RESOLVERS else _default_resolve
     seeds = [int(s) for s in seeds]
     n_combos = max(len(cases), 1) * math.prod(len(v) for v in axes.values())
     if n_combos * len(seeds) > MAX_RUNS:
@@ -603,7 +605,8 @@ def build_plan(scenario: str, seeds: Sequence[int] | str | None = None, *,
                save: bool = False) -> SweepPlan:
     """A plan from command-line style inputs (what ``slamnav sweep`` does).
 
-    ``seeds`` None means the grid file's ``seeds``, else ``0:10``.
+    ``seeds`` None means the grid file's ``seeds``, else the kind's
+    :data:`.runners.DEFAULT_SEEDS`, else ``0:10``.
     """
     fixed, axes = parse_sets(sets)
     cases: list[dict] = []
@@ -616,7 +619,8 @@ def build_plan(scenario: str, seeds: Sequence[int] | str | None = None, *,
         fixed = {**gfixed, **fixed}
         axes = {**gaxes, **axes}
         gseeds = grid_seeds(grid)
-    seed_list = parse_seeds(seeds) if seeds is not None else (gseeds or list(range(10)))
+    seed_list = parse_seeds(seeds) if seeds is not None else (
+        gseeds or list(DEFAULT_SEEDS.get(kind, range(10))))
     try:
         return plan_sweep(scenario, seed_list, fixed=fixed, axes=axes, cases=cases,
                           kind=kind, save=save)
