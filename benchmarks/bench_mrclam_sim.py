@@ -14,6 +14,11 @@ is the one the fit found, not applied) and runs
 EKF-SLAM with unknown association. Targets: RMS <= 0.5 m with <= 20 landmarks. The
 reference printed beside is dead reckoning with the same calibrated odometry and the
 calibration error against the simulated truth.
+
+One seed is one run of ``slamnav sweep --kind mrclam-sim`` (slamnav.experiments.
+dataset_kind: the recording from ``default_rng(seed)``, the scales drawn first), so
+``slamnav sweep --kind mrclam-sim --seeds 0:50 --set slam.KEY=VALUE ...`` gives the same
+numbers in runs.csv.
 """
 
 from __future__ import annotations
@@ -21,16 +26,13 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 
 def main(argv=None):
-    from slamnav.datasets import load_dataset
-    from slamnav.datasets.mrclam_sim import write_mrclam_like
-    from slamnav.datasets.runner import dataset_settings, run_dataset
+    from slamnav.experiments.dataset_kind import resolve_mrclam_sim, run_dataset_kind
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=50)
@@ -39,38 +41,31 @@ def main(argv=None):
     ap.add_argument("--set", action="append", default=[], help="KEY=VALUE filter setting")
     ap.add_argument("--json", default=None)
     a = ap.parse_args(argv)
-    overrides = {}
+    overrides = {"sim.duration_s": a.duration}
     for it in a.set:
         k, _, v = it.partition("=")
         try:
-            overrides[k] = json.loads(v)
+            overrides[f"slam.{k}"] = json.loads(v)
         except json.JSONDecodeError:
-            overrides[k] = v
+            overrides[f"slam.{k}"] = v
+    study = resolve_mrclam_sim(None, overrides)
     rows = []
     print("| seed | ω scale true / est | v scale true / est | lag true / est, s | RMS, m | "
           "DR RMS, m | landmarks | ok |")
     print("|---|---|---|---|---|---|---|---|")
-    with tempfile.TemporaryDirectory(prefix="mrclam_sim_") as tmp:
-        for seed in range(a.first_seed, a.first_seed + a.seeds):
-            rng = np.random.default_rng(seed)
-            kw, kv, lag = rng.uniform(0.75, 1.12), rng.uniform(0.9, 1.1), rng.uniform(0, 0.4)
-            d = Path(tmp) / f"s{seed}"
-            write_mrclam_like(d, rng, omega_scale=kw, v_scale=kv, odom_lag_s=lag,
-                              duration_s=a.duration)
-            ds = load_dataset("mrclam", d, robot=1)
-            res = run_dataset(ds, dataset_settings(ds, overrides))
-            m, c = res.metrics, ds.counts["calibration"]
-            ok = m["ate_rmse_m"] <= 0.5 and m["landmarks_mapped"] <= 20
-            rows.append({"seed": seed, "omega_scale": kw, "v_scale": kv, "lag": lag,
-                         "est": {k: c.get(k) for k in ("omega_scale", "v_scale", "fitted_lag_s")},
-                         "rmse_m": m["ate_rmse_m"],
-                         "dr_rmse_m": m["dead_reckoning"]["ate_rmse_m"],
-                         "landmarks": m["landmarks_mapped"], "ok": ok})
-            print(f"| {seed} | {kw:.3f} / {c['omega_scale']:.3f} | {kv:.3f} / {c['v_scale']:.3f}"
-                  f" | {lag:.2f} / {c.get('fitted_lag_s', 0.0):.2f} | {m['position']['rmse_m']:.2f} | "
-                  f"{m['dead_reckoning']['rmse_m']:.2f} | {m['landmarks_mapped']} | "
-                  f"{'yes' if ok else 'NO'} |")
-            sys.stdout.flush()
+    for seed in range(a.first_seed, a.first_seed + a.seeds):
+        m = run_dataset_kind(study, seed, None).metrics
+        kw, kv, lag = m["sim.omega_scale"], m["sim.v_scale"], m["sim.odom_lag_s"]
+        est = {k: m.get(f"calibration.{k}") for k in ("omega_scale", "v_scale", "fitted_lag_s")}
+        ok = m["ate_rmse_m"] <= 0.5 and m["landmarks_mapped"] <= 20
+        rows.append({"seed": seed, "omega_scale": kw, "v_scale": kv, "lag": lag, "est": est,
+                     "rmse_m": m["ate_rmse_m"], "dr_rmse_m": m["dead_reckoning.ate_rmse_m"],
+                     "landmarks": m["landmarks_mapped"], "ok": ok})
+        print(f"| {seed} | {kw:.3f} / {est['omega_scale']:.3f} | {kv:.3f} / "
+              f"{est['v_scale']:.3f} | {lag:.2f} / {est['fitted_lag_s'] or 0.0:.2f} | "
+              f"{m['ate_rmse_m']:.2f} | {m['dead_reckoning.ate_rmse_m']:.2f} | "
+              f"{m['landmarks_mapped']} | {'yes' if ok else 'NO'} |")
+        sys.stdout.flush()
     rm = np.array([r["rmse_m"] for r in rows])
     lm = np.array([r["landmarks"] for r in rows])
     werr = np.array([abs(r["est"]["omega_scale"] / r["omega_scale"] - 1) for r in rows])

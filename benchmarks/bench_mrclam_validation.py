@@ -4,11 +4,20 @@ Run from the repository root (data: $SLAMNAV_DATA or ../shared/data)::
 
     .venv/bin/python benchmarks/bench_mrclam_validation.py                 # Datasets 1 and 2
     .venv/bin/python benchmarks/bench_mrclam_validation.py --perturb 0.65,0.9
+    .venv/bin/python benchmarks/bench_mrclam_validation.py --perturb-noise 2 --outliers 0.1 \\
+        --heading-error-deg 10
     .venv/bin/python benchmarks/bench_mrclam_validation.py --data DIR --loader omega_scale=0.9
 
-``--perturb FW,FV`` also runs copies of each recording whose odometry commands are
-scaled by FW (turn rate) and FV (speed), written to a temporary folder: a recording
-the loader has never seen, with a turn-rate scale unknown to it.
+Each perturbation option adds one variant of every recording (repeatable; the
+perturbed copy is written to a temporary folder for each run,
+slamnav.datasets.validation.perturb_mrclam): ``--perturb FW,FV`` scales the odometry
+commands by FW (turn rate) and FV (speed), a turn-rate scale unknown to the loader;
+``--perturb-noise N`` adds white noise to the commands so that the odometry error
+variance is N times the loader's noise model; ``--outliers F`` gives a fraction F of the
+landmark sightings gross range and bearing errors; ``--heading-error-deg D`` starts the
+filter D degrees off the Vicon heading (scored against the true start). Noise and
+outliers are drawn from ``--seed``. One run is the ``slamnav sweep --kind dataset`` run
+(slamnav.experiments.dataset_kind), so the two give the same numbers.
 
 Targets (issue 13): unknown association RMS <= 1.0 m with <= 30 landmarks for the 15
 tubes; known ids <= 0.5 m with median pose NEES <= 6. The references printed beside
@@ -21,7 +30,6 @@ import argparse
 import json
 import os
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -37,23 +45,51 @@ def _kv(items):
     return out
 
 
-def run_one(folder, robot, known, loader=None, overrides=None):
-    """One row: dict of the scores (see the table header)."""
-    from slamnav.datasets import load_dataset
-    from slamnav.datasets.runner import dataset_settings, run_dataset
-    from slamnav.datasets.validation import nees_summary, pose_nees
+def _value(v: str):
+    """A --set/--loader value: a number, true/false, JSON, else the text."""
+    try:
+        return json.loads(v)
+    except json.JSONDecodeError:
+        return v
+
+
+def run_one(folder, robot, known, loader=None, overrides=None, perturb=None, seed=0):
+    """One row: the sweep kind's metrics (slamnav.datasets.validation.validation_metrics)
+    plus ``folder``, ``robot``, ``association`` and ``wall_s``."""
+    from slamnav.experiments.dataset_kind import run_dataset_kind, study_from_spec
 
     t0 = time.perf_counter()
-    ds = load_dataset("mrclam", folder, robot=robot, known_ids=known, **(loader or {}))
-    res = run_dataset(ds, dataset_settings(ds, overrides, known_ids=known))
-    m = res.metrics
-    ne = nees_summary(pose_nees(res.run.times, res.run.poses, res.run.pose_covs, ds.truth))
-    return {"folder": str(folder), "robot": robot, "association": m["association"],
-            "rmse_m": m["ate_rmse_m"], "aligned_m": m["ate_aligned_rmse_m"],
-            "dr_rmse_m": m["dead_reckoning"]["ate_rmse_m"], "landmarks": m["landmarks_mapped"],
-            "nees_median": ne.get("median"), "nees_in_band": ne.get("in_band"),
-            "calibration": ds.counts.get("calibration"),
-            "wall_s": time.perf_counter() - t0}
+    slam = dict(overrides or {})
+    if known:
+        slam["association"] = "known"
+    elif slam.get("association") == "known":
+        slam.pop("association")
+    study = study_from_spec({"dataset": {"name": "mrclam", "path": str(folder), "robot": robot},
+                             "loader": dict(loader or {}), "slam": slam,
+                             "perturb": dict(perturb or {})}, "dataset")
+    row = dict(run_dataset_kind(study, seed, None).metrics)
+    row.update(folder=str(folder), robot=robot, association=study.slam.association,
+               wall_s=time.perf_counter() - t0)
+    return row
+
+
+def _variants(a):
+    """(label suffix, perturb settings) of every variant asked for."""
+    out = [("", {})]
+    for p in a.perturb:
+        fw, fv = (float(x) for x in p.split(","))
+        out.append((f" ω×{fw} v×{fv}", {"omega_factor": fw, "v_factor": fv}))
+    for n in a.perturb_noise:
+        out.append((f" noise×{n:g}", {"noise_factor": n}))
+    for f in a.outliers:
+        out.append((f" outliers {100 * f:g}%", {"outliers": f}))
+    for d in a.heading_error_deg:
+        out.append((f" heading {d:+g}°", {"heading_error_deg": d}))
+    return out
+
+
+def _f(v, fmt=".2f"):
+    return "-" if v is None else format(v, fmt)
 
 
 def main(argv=None):
@@ -65,6 +101,13 @@ def main(argv=None):
     ap.add_argument("--robots", default=None, help="comma list (default: all)")
     ap.add_argument("--perturb", action="append", default=[],
                     help="FW,FV: also run copies with odometry ω×FW, v×FV (repeatable)")
+    ap.add_argument("--perturb-noise", action="append", type=float, default=[],
+                    metavar="N", help="also run copies with odometry noise ×N (repeatable)")
+    ap.add_argument("--outliers", action="append", type=float, default=[], metavar="F",
+                    help="also run copies with a fraction F of sightings gross (repeatable)")
+    ap.add_argument("--heading-error-deg", action="append", type=float, default=[],
+                    metavar="D", help="also run with the start heading D° off (repeatable)")
+    ap.add_argument("--seed", type=int, default=0, help="seed of the noise and outliers")
     ap.add_argument("--loader", action="append", default=[], help="KEY=VALUE loader option")
     ap.add_argument("--set", action="append", default=[], help="KEY=VALUE filter setting")
     ap.add_argument("--only", choices=["known", "unknown"], default=None)
@@ -76,49 +119,38 @@ def main(argv=None):
     if not folders:
         print(f"no MRCLAM data under {DATA}; nothing measured")
         return 0
-    tmp = tempfile.TemporaryDirectory(prefix="mrclam_perturbed_")
-    runs = [(f, f.name) for f in folders]
-    for p in a.perturb:
-        fw, fv = (float(x) for x in p.split(","))
-        from slamnav.datasets.validation import perturbed_mrclam_copy
-        for f in folders:
-            d = perturbed_mrclam_copy(f, Path(tmp.name) / f"{f.name}_w{fw}_v{fv}",
-                                      omega_factor=fw, v_factor=fv)
-            runs.append((d, f"{f.name} ω×{fw} v×{fv}"))
-    loader = _kv(a.loader)
-    overrides = {k: json.loads(v) if v[:1] in "[{0123456789-tf" and v not in ("") else v
-                 for k, v in _kv(a.set).items()}
+    runs = [(f, f.name + suffix, pert) for suffix, pert in _variants(a) for f in folders]
+    loader = {k: _value(v) for k, v in _kv(a.loader).items()}
+    overrides = {k: _value(v) for k, v in _kv(a.set).items()}
     modes = [m for m in (True, False) if a.only is None or (a.only == "known") == m]
     print("| recording | robot | association | ATE, m | aligned ATE, m | DR ATE, m | landmarks |"
           " pose NEES median | in 95 % band | ω scale | v scale | s |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     rows = []
-    for folder, label in runs:
+    for folder, label, pert in runs:
         robots = robots_in(folder) if a.robots is None else [int(r) for r in
                                                               a.robots.split(",")]
         for r in robots:
             for known in modes:
                 try:
-                    row = run_one(folder, r, known, loader, overrides)
+                    row = run_one(folder, r, known, loader, overrides, pert, a.seed)
                 except Exception as e:  # a failed run is a row, not the end of the table
                     print(f"| {label} | {r} | {'known' if known else 'unknown'} | FAILED: "
                           f"{type(e).__name__}: {e} |")
                     rows.append({"folder": str(folder), "robot": r, "failed": str(e)})
                     continue
                 row["label"] = label
+                row["perturb"] = pert
                 rows.append(row)
-                cal = row["calibration"] or {}
-                nm = row["nees_median"]
-                print(f"| {label} | {r} | {row['association']} | {row['rmse_m']:.2f} | "
-                      f"{row['aligned_m']:.2f} | {row['dr_rmse_m']:.2f} | {row['landmarks']} | "
-                      f"{'-' if nm is None else f'{nm:.2f}'} | "
-                      f"{'-' if nm is None else format(row['nees_in_band'], '.2f')} | "
-                      f"{cal.get('omega_scale', '-')} | {cal.get('v_scale', '-')} | "
-                      f"{row['wall_s']:.1f} |")
+                print(f"| {label} | {r} | {row['association']} | {_f(row['ate_rmse_m'])} | "
+                      f"{_f(row['ate_aligned_rmse_m'])} | "
+                      f"{_f(row['dead_reckoning.ate_rmse_m'])} | {row['landmarks_mapped']} | "
+                      f"{_f(row['pose_nees_median'])} | {_f(row['pose_nees_in_band'])} | "
+                      f"{row.get('calibration.omega_scale', '-')} | "
+                      f"{row.get('calibration.v_scale', '-')} | {row['wall_s']:.1f} |")
                 sys.stdout.flush()
     if a.json:
         Path(a.json).write_text(json.dumps(rows, indent=1, default=str))
-    tmp.cleanup()
     return 0
 
 
