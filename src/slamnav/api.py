@@ -611,6 +611,10 @@ def calibrate(source, path=None, *, robots=(), out=None) -> dict:
 def sweep(scenario, out, *, kind: str = "slam", seeds=None, sets=(), grid=None, **kw):
     """Many runs (seeds × settings) on a local pool or Dask (``slamnav sweep``).
 
+    ``kind``: ``slam``, ``navigate``, ``mission`` (simulated scenarios), ``dataset``
+    (``scenario`` = ``NAME:PATH`` or a study TOML file) or ``mrclam-sim``
+    (:mod:`slamnav.experiments.dataset_kind`).
+
     Other keywords (``workers``, ``scheduler``, ``save_runs``, ``prob``, ``figures``,
     ``progress``, ``dry_run``) go to :func:`slamnav.experiments.campaign.run_campaign`.
 

@@ -68,24 +68,8 @@ def pose_nees_series(t, poses, covs, truth: GroundTruth):
 
 
 def pose_nees(t, poses, covs, truth: GroundTruth):
-    """Pose NEES eᵀ P⁻¹ e at the estimate's times inside the ground truth.
-
-    The truth is interpolated at the estimate's times (the covariance is known only
-    there); the heading error is wrapped.
-
-    Parameters
-    ----------
-    t : ndarray, shape (T,)
-    poses : ndarray, shape (T, 3)
-    covs : ndarray, shape (T, 3, 3)
-    truth : GroundTruth
-        With headings.
-
-    Returns
-    -------
-    ndarray, shape (Q,)
-        NEES of every pose whose covariance is positive definite.
-    """
+    """The NEES values of :func:`pose_nees_series` (truth interpolated at the estimate's
+    times, heading error wrapped): ndarray, shape (Q,)."""
     return pose_nees_series(t, poses, covs, truth)[1]
 
 

@@ -119,8 +119,10 @@ _TABLES = {"dataset": ("dataset", "loader", "slam", "perturb"),
            "mrclam-sim": ("sim", "draw", "loader", "slam", "perturb")}
 
 
-def _unknown(key: str, choices, path, what="key") -> ConfigError:
-    close = difflib.get_close_matches(key.rsplit(".", 1)[-1], list(choices), n=1)
+def _unknown(key: str, choices, path, what="key", word: str | None = None) -> ConfigError:
+    """'unknown ...; did you mean' for ``word`` (default the key's last part)."""
+    word = key.rsplit(".", 1)[-1] if word is None else word
+    close = difflib.get_close_matches(word, list(choices), n=1)
     hint = f"; did you mean '{close[0]}'?" if close else f"; expected one of: {', '.join(choices)}"
     return ConfigError(f"unknown {what}{hint}", path=path, key=key)
 
@@ -185,7 +187,7 @@ def _loader_module(name: str, path):
                f"{', '.join(names)}" if name in TRUTHLESS else None)
         if why:
             raise ConfigError(why, path=path, key="dataset.name")
-        raise _unknown("dataset.name", names, path, what=f"dataset {name!r}")
+        raise _unknown("dataset.name", names, path, what=f"dataset {name!r}", word=name)
     return importlib.import_module(f"slamnav.datasets.{DATASETS[name][0]}")
 
 
