@@ -167,7 +167,8 @@ def test_noise_factor_is_an_axis_and_recorded(rec, tmp_path):
 @pytest.mark.parametrize("args, where", [
     (["--kind", "dataset", "mrclm:{rec}"], "SCENARIO: expected NAME:PATH"),
     (["--kind", "dataset", "mrclam:{rec}/absent"], "dataset folder not found"),
-    (["--kind", "dataset", "mrclam:{rec}", "--set", "dataset.robot=3"], "dataset.robot: no robot 3"),
+    (["--kind", "dataset", "mrclam:{rec}", "--set", "dataset.robot=3"],
+     "dataset.robot: no robot 3"),
     (["--kind", "dataset", "mrclam:{rec}", "--set", "loader.omega_scal=0.9"],
      "loader.omega_scal: unknown mrclam loader option"),
     (["--kind", "dataset", "mrclam:{rec}", "--set", "slam.gate_prb=0.9"],
@@ -184,6 +185,8 @@ def test_noise_factor_is_an_axis_and_recorded(rec, tmp_path):
     (["--kind", "dataset", "rosbag:{rec}"], "dataset.name: rosbag has no ground truth"),
     (["--kind", "dataset", "{rec}/absent.toml"], "absent.toml: file not found"),
     (["--kind", "mrclam-sim", "--set", "sim.durations=5"], "sim.durations: unknown key"),
+    (["--kind", "mrclam-sim", "--set", "sim.duration_s=0"], "sim.duration_s: bad value 0"),
+    (["--kind", "mrclam-sim", "--set", "sim.room=[[15,-1]]"], "sim.room: bad value"),
     (["--kind", "mrclam-sim", "--set", "draw.v_scale=[[1.1,0.9]]"], "draw.v_scale: expected"),
 ])
 def test_bad_input_is_one_line_and_exit_2(rec, tmp_path, capsys, args, where):

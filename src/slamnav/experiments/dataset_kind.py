@@ -204,6 +204,23 @@ def _resolve_loader(mod, name: str, given: dict, path) -> dict:
     return opts
 
 
+def _number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _check_sim_value(key: str, v, default, path) -> None:
+    """A ``[sim]`` value: a number >= 0 (> 0 for the duration), or [width, height] > 0."""
+    if isinstance(default, tuple):
+        ok, want = (isinstance(v, (list, tuple)) and len(v) == 2
+                    and all(_number(x) and x > 0 for x in v)), "[width, height] in m, > 0"
+    elif key == "duration_s":
+        ok, want = _number(v) and v > 0, "a number > 0"
+    else:
+        ok, want = _number(v) and v >= 0, "a number >= 0"
+    if not ok:
+        raise ConfigError(f"bad value {v!r} (expected {want})", path=path, key=f"sim.{key}")
+
+
 def study_from_spec(data: Mapping, kind: str, path: str | None = None) -> DatasetStudy:
     """Validate a spec (the tables of the module docstring) into a :class:`DatasetStudy`.
 
@@ -259,14 +276,7 @@ def study_from_spec(data: Mapping, kind: str, path: str | None = None) -> Datase
         for k, v in sim_given.items():
             if k not in SIM_DEFAULTS:
                 raise _unknown(f"sim.{k}", list(SIM_DEFAULTS), path)
-            ok = (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-                  and v >= 0) if not isinstance(SIM_DEFAULTS[k], tuple) else (
-                isinstance(v, (list, tuple)) and len(v) == 2
-                and all(isinstance(x, (int, float)) and x > 0 for x in v))
-            if not ok:
-                raise ConfigError(f"bad value {v!r} (expected "
-                                  f"{'[width, height] in m' if isinstance(SIM_DEFAULTS[k], tuple) else 'a number >= 0'})",
-                                  path=path, key=f"sim.{k}")
+            _check_sim_value(k, v, SIM_DEFAULTS[k], path)
         draw_given = _table(data, "draw", path)
         draw = {k: tuple(v) for k, v in STUDY_DRAWS.items() if k not in sim_given}
         for k, v in draw_given.items():
@@ -275,9 +285,8 @@ def study_from_spec(data: Mapping, kind: str, path: str | None = None) -> Datase
                                              if not isinstance(d, tuple)], path)
             if k in sim_given:
                 raise ConfigError("both fixed in [sim] and drawn", path=path, key=f"draw.{k}")
-            if not (isinstance(v, (list, tuple)) and len(v) == 2 and all(
-                    isinstance(x, (int, float)) and not isinstance(x, bool)
-                    and math.isfinite(x) for x in v) and v[0] <= v[1]):
+            if not (isinstance(v, (list, tuple)) and len(v) == 2
+                    and all(_number(x) for x in v) and v[0] <= v[1]):
                 raise ConfigError(f"expected [low, high] with low <= high, got {v!r}",
                                   path=path, key=f"draw.{k}")
             draw[k] = (float(v[0]), float(v[1]))
