@@ -137,6 +137,10 @@ class SlamSettings(Settings):
         within ``tentative_window_s`` of the previous (0 or 1 = off: add at once).
     tentative_window_s : float
         Longest gap between two sightings of a tentative track, s.
+    ambiguity_margin : float
+        Unknown association: a match is dropped (counted ``ambiguous``) when another
+        landmark lies inside the gate less than this much farther in d² (a likelihood
+        ratio below exp(margin / 2)); 0 = off.
     jcbb_max_obs : int
         Largest scan searched jointly; bigger scans use nearest neighbour.
     jcbb_max_nodes : int
@@ -175,6 +179,7 @@ class SlamSettings(Settings):
     confirm_window: int = Field(10, ge=1)
     tentative_after: int = Field(0, ge=0)
     tentative_window_s: float = Field(5.0, gt=0)
+    ambiguity_margin: float = Field(0.0, ge=0)
     jcbb_max_obs: int = Field(12, ge=1)
     jcbb_max_nodes: int = Field(5000, ge=1)
     odometry_noise: OdometryNoiseSettings = OdometryNoiseSettings()

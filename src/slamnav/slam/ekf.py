@@ -539,8 +539,21 @@ class EkfSlam:
         dsel = d2[np.arange(k), np.maximum(assign, 0)].tolist() if k else []
         dmin = d2.min(axis=1).tolist()
         gate2, lids = self._gate2, self._ids
+        margin = self.settings.ambiguity_margin
+        if margin > 0 and self._n > 1:
+            # the runner-up inside the gate: too close a call is no decision
+            two = np.sort(np.partition(d2, 1, axis=1)[:, :2], axis=1)
+            for r in range(k):
+                a = al[r]
+                if a >= 0:
+                    other = two[r, 1] if two[r, 0] >= dsel[r] - 1e-12 else two[r, 0]
+                    if other < self._gate and other - dsel[r] < margin:
+                        al[r] = -2
         for r, i in enumerate(rows.tolist()):
             a = al[r]
+            if a == -2:
+                decisions[i] = _decision(i, "ambiguous", None, dsel[r])
+                continue
             if a >= 0:
                 d = dsel[r]
                 pairs.append((i, a, d))
