@@ -184,3 +184,26 @@ def test_fused_update_compiled_equals_numpy():
     assert np.allclose(da, db, rtol=1e-10)
     assert np.allclose(xa, xb, atol=1e-12) and np.allclose(Pa, Pb, atol=1e-12)
     assert np.array_equal(Pa, Pa.T)
+
+
+@pytest.mark.parametrize("assoc", ["nn", "jcbb"])
+def test_ambiguity_margin_drops_a_close_call_and_keeps_a_clear_one(assoc):
+    # two landmarks 0.3 m apart across the line of sight; the pose is uncertain enough
+    # that both are inside the gate of a sighting between them
+    L = np.array([[4.0, -0.15], [4.0, 0.15]])
+    ekf = _filter_with(L, (0.02, 0.02, 0.02), assoc=assoc)
+
+    def decide(z, margin):
+        e2 = EkfSlam(ekf.settings.model_copy(update={"ambiguity_margin": margin}))
+        e2.__dict__.update({k: (v.copy() if isinstance(v, np.ndarray) else v)
+                            for k, v in ekf.__dict__.items() if k not in ("counts", "settings")})
+        e2.counts = dict(ekf.counts)
+        d = e2.update(1.0, z[None, :])[0]
+        return d.kind, d.landmark_id, e2.counts["ambiguous"]
+
+    near_middle = rb.h_batch(np.zeros(3), np.array([[4.0, 0.02]]))[0]
+    near_one = rb.h_batch(np.zeros(3), np.array([[4.0, 0.15]]))[0]
+    assert decide(near_middle, 0.0)[0] == "matched"          # off: the nearer one, 1
+    assert decide(near_middle, 4.0) == ("ambiguous", None, ekf.counts["ambiguous"] + 1)
+    kind, lid, _ = decide(near_one, 4.0)                      # a clear call stays
+    assert kind == "matched" and lid == 1
