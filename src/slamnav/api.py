@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["SlamResult", "slam", "evaluate", "simulate", "dataset", "mission", "navigate",
+__all__ = ["SlamResult", "slam", "solve_graph", "evaluate", "simulate", "dataset", "mission", "navigate",
            "plan", "field_run", "sweep", "read_reference"]
 
 
@@ -220,6 +220,36 @@ def slam(log, settings=None, truth=None, out=None, *, snapshot_every: int | None
         res.evaluate(truth, match_dist_m=match_dist_m)
     if out is not None:
         res.save(out, figures=figures, log=log if isinstance(log, (str, Path)) else None)
+    return res
+
+
+def solve_graph(graph, settings=None, out=None) -> SlamResult:
+    """Solve a 2-D g2o graph with the batch back-end (``slamnav slam GRAPH.g2o``).
+
+    Parameters
+    ----------
+    graph : path
+        VERTEX_SE2 / VERTEX_XY / EDGE_SE2 / EDGE_SE2_XY (and GTSAM's BR, g2o's FIX)
+        records, read by :func:`slamnav.io.g2o.read_g2o`.
+    settings : SlamSettings, dict, or path of a TOML file, optional
+        ``smoother.kernel``, ``kernel_k``, ``max_iterations``, ``rel_tol``.
+    out : path, optional
+        Write ``poses.csv`` (one row per pose vertex, ``t`` = the vertex id, marginal
+        covariances), ``map.csv`` (the point vertices), ``trajectory.tum``,
+        ``summary.json``, ``timing.json`` there.
+
+    Returns
+    -------
+    SlamResult
+    """
+    from .io.g2o import read_g2o
+    from .smoothing.posegraph import solve_pose_graph
+    run = solve_pose_graph(read_g2o(graph), _settings(settings), source=str(graph))
+    res = SlamResult(run, run.settings)
+    if out is not None:
+        from .io.results import write_slam_result
+        write_slam_result(out, run, run.settings)
+        res.out = Path(out)
     return res
 
 

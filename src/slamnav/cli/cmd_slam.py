@@ -64,6 +64,11 @@ def command(log, out_dir, known_ids, association, gate, new_gate, sigma_range, s
             snapshot_every, figures, progress, quiet, kernels=None):
     """Run EKF-SLAM on the event log LOG and write the result files to DIR.
 
+    LOG may also be a 2-D g2o graph (a .g2o file, or one whose first record is
+    VERTEX_*/EDGE_*): it is solved by batch Levenberg-Marquardt (GTSAM) from its
+    vertices' values, the FIX vertices (else the lowest pose id) held; poses.csv has
+    one row per pose vertex with t = the vertex id, map.csv the point vertices.
+
     Without ids in the log and without --known-ids, association is automatic (JCBB
     with the two χ² gates; nearest neighbour for scans of more than 12 observations).
     PARAM records in the log set the measurement noise; options override them.
@@ -72,7 +77,15 @@ def command(log, out_dir, known_ids, association, gate, new_gate, sigma_range, s
     """
     from .. import api
     from ..config.slam import slam_settings
+    from ..io.g2o import is_g2o
 
+    if is_g2o(log):
+        return _graph(log, out_dir, config, backend, quiet, {
+            "--known-ids": known_ids or None, "--association": association, "--gate-prob": gate,
+            "--new-gate-prob": new_gate, "--sigma-range": sigma_range,
+            "--sigma-bearing": sigma_bearing, "--update": update, "--joseph": joseph,
+            "--fej": fej, "--confirm-after": confirm_after, "--truth": truth,
+            "--snapshot-every": snapshot_every, "--kernels": kernels})
     if known_ids and association not in (None, "known"):
         raise ConfigError("--known-ids contradicts --association " + association,
                           key="association")
@@ -92,6 +105,28 @@ def command(log, out_dir, known_ids, association, gate, new_gate, sigma_range, s
         lines.append(_fmt_metrics(res.scores))
     if not quiet:
         click.echo("\n".join(lines))
+    return 0
+
+
+def _graph(path, out_dir, config, backend, quiet, unused) -> int:
+    """A g2o graph: batch LM over its vertices and edges (no event log, no truth)."""
+    from .. import api
+    from ..config.slam import slam_settings
+
+    if backend not in (None, "batch"):
+        raise ConfigError(f"a g2o graph is solved by the batch back-end, not {backend!r}: "
+                          "use --backend batch", key="backend")
+    given = [k for k, v in unused.items() if v not in (None, False)]
+    if given:
+        raise ConfigError("does not apply to a g2o graph (only --out, --config "
+                          "with [slam.smoother] keys, --backend batch)", key=given[0])
+    res = api.solve_graph(path, slam_settings(config, {"backend": "batch"}), out=out_dir)
+    c = res.run.counts
+    if not quiet:
+        click.echo(f"slam: g2o graph, {c['poses']} poses, {c['landmarks']} landmarks, "
+                   f"{c['edges_se2']} EDGE_SE2, {c['edges_se2_xy']} EDGE_SE2_XY, "
+                   f"{c['edges_br']} BR; batch LM {c['iterations']} iterations, error "
+                   f"{c['initial_error']:.6g} -> {c['final_error']:.6g}; wrote {out_dir}")
     return 0
 
 

@@ -12,8 +12,10 @@ Written so that g2o and GTSAM's ``readG2o`` read it:
   the landmark's position in the ROBOT frame (sensor offset applied), information
   ``(J R Jᵀ)⁻¹`` with J the polar-to-Cartesian Jacobian.
 
-:func:`read_g2o` reads a 2-D pose graph (VERTEX_SE2, EDGE_SE2, optionally the
-landmark records) with the line of any bad record in its error.
+:func:`read_g2o` reads a 2-D graph (these records, GTSAM's ``BR`` and g2o's ``FIX``),
+checked, with the line of any bad record in its error;
+:func:`slamnav.smoothing.posegraph.solve_pose_graph` solves it (``slamnav slam
+GRAPH.g2o``).
 """
 
 from __future__ import annotations
@@ -26,9 +28,9 @@ from ..errors import LogFormatError
 from ..geometry.se2 import compose
 from ..smoothing.backend import vector_to_tangent
 from .atomic import write_text
-from .files import read_text_file
+from .files import MAX_ID, MAX_MAGNITUDE, read_text_file
 
-__all__ = ["write_g2o", "g2o_text", "read_g2o", "polar_to_robot", "log_to_g2o"]
+__all__ = ["write_g2o", "g2o_text", "read_g2o", "is_g2o", "polar_to_robot", "log_to_g2o"]
 
 
 def polar_to_robot(z, R, offset):
@@ -129,57 +131,171 @@ def write_g2o(path, graph, R, offset=(0.0, 0.0, 0.0), key_poses=None, landmarks=
 
 
 _FIELDS = {"VERTEX_SE2": 5, "VERTEX_XY": 4, "EDGE_SE2": 12, "EDGE_SE2_XY": 8, "BR": 7}
+#: record -> (kind of its first vertex, kind of its second)
+_ENDS = {"EDGE_SE2": ("pose", "pose"), "EDGE_SE2_XY": ("pose", "point"),
+         "BR": ("pose", "point")}
+#: g2o's record fixing vertices (the gauge): ``FIX id [id ...]``
+_FIX = "FIX"
+
+
+def _g2o_id(tok, path, n):
+    if not tok.isdigit() or int(tok) > MAX_ID:
+        raise LogFormatError(f"vertex id {tok!r} is not a non-negative integer",
+                             path=str(path), line=n)
+    return int(tok)
+
+
+def _info(a, dim, path, n):
+    """The symmetric matrix of an upper triangle, checked positive definite."""
+    M = np.zeros((dim, dim))
+    M[np.triu_indices(dim)] = a
+    M = M + np.triu(M, 1).T
+    try:
+        np.linalg.cholesky(M)
+    except np.linalg.LinAlgError:
+        raise LogFormatError("information matrix is not positive definite",
+                             path=str(path), line=n) from None
+    return M
 
 
 def read_g2o(path):
-    """Read a 2-D g2o graph.
+    """Read a 2-D g2o graph, checked.
+
+    Records: ``VERTEX_SE2 id x y θ``, ``VERTEX_XY id x y``, ``EDGE_SE2 i j dx dy dθ``
+    + the upper triangle of the 3×3 information matrix, ``EDGE_SE2_XY i j x y`` + the
+    2×2 one, GTSAM's ``BR i j bearing range σ_bearing σ_range``, and ``FIX id ...``
+    (vertices held at their initial value). ``#`` starts a comment.
 
     Returns
     -------
     dict
         ``poses`` {id: (3,)}, ``points`` {id: (2,)}, ``edges`` list of
         (i, j, delta (3,), info (3, 3)), ``point_edges`` list of (i, j, xy (2,),
-        info (2, 2)), ``br_edges`` list of (i, j, (bearing, range), (σ_b, σ_r)).
+        info (2, 2)), ``br_edges`` list of (i, j, (bearing, range), (σ_b, σ_r)),
+        ``fixed`` list of ids.
 
     Raises
     ------
     LogFormatError
-        An unknown record, a wrong field count or a non-numeric field, with the line.
+        With the file and line: an unknown record, a wrong field count, a non-numeric,
+        non-finite or out-of-range field, a vertex id that is not a non-negative
+        integer or is given twice, an information matrix that is not positive
+        definite, a σ ≤ 0, an edge from a vertex to itself or to a vertex that does
+        not exist or is of the wrong kind; a vertex not connected by edges to a fixed
+        one (the lowest pose id when nothing is fixed).
     """
     text = read_text_file(path)
-    out = {"poses": {}, "points": {}, "edges": [], "point_edges": [], "br_edges": []}
+    out = {"poses": {}, "points": {}, "edges": [], "point_edges": [], "br_edges": [],
+           "fixed": []}
+    line_of: dict[int, int] = {}
+    edge_lines: list[tuple[str, int, int, int]] = []   # kind, i, j, line
+    fix_lines: list[tuple[int, int]] = []
+
+    def fail(msg, n):
+        raise LogFormatError(msg, path=str(path), line=n)
+
     for n, line in enumerate(text.splitlines(), start=1):
         f = line.split("#", 1)[0].split()
         if not f:
             continue
         kind = f[0]
+        if kind == _FIX:
+            if len(f) < 2:
+                fail("FIX needs at least one vertex id", n)
+            for tok in f[1:]:
+                fix_lines.append((_g2o_id(tok, path, n), n))
+            continue
         if kind not in _FIELDS:
-            raise LogFormatError(f"unknown g2o record {kind!r} (2-D: "
-                                 f"{', '.join(_FIELDS)})", path=str(path), line=n)
+            fail(f"unknown g2o record {kind!r} (2-D: {', '.join(_FIELDS)}, {_FIX})", n)
         if len(f) != _FIELDS[kind]:
-            raise LogFormatError(f"{kind} needs {_FIELDS[kind] - 1} fields, got {len(f) - 1}",
-                                 path=str(path), line=n)
+            fail(f"{kind} needs {_FIELDS[kind] - 1} fields, got {len(f) - 1}", n)
+        n_ids = 1 if kind.startswith("VERTEX") else 2
+        ids = [_g2o_id(tok, path, n) for tok in f[1:1 + n_ids]]
         try:
-            v = [float(x) for x in f[1:]]
+            v = [float(x) for x in f[1 + n_ids:]]
         except ValueError:
-            raise LogFormatError("non-numeric field", path=str(path), line=n) from None
-        if not all(math.isfinite(x) for x in v):
-            raise LogFormatError("non-finite field", path=str(path), line=n)
-        if kind == "VERTEX_SE2":
-            out["poses"][int(v[0])] = np.array(v[1:4])
-        elif kind == "VERTEX_XY":
-            out["points"][int(v[0])] = np.array(v[1:3])
-        elif kind == "EDGE_SE2":
-            a = v[5:]
-            info = np.array([[a[0], a[1], a[2]], [a[1], a[3], a[4]], [a[2], a[4], a[5]]])
-            out["edges"].append((int(v[0]), int(v[1]), np.array(v[2:5]), info))
-        elif kind == "BR":
-            out["br_edges"].append((int(v[0]), int(v[1]), np.array(v[2:4]), np.array(v[4:6])))
+            fail("non-numeric field", n)
+        if not all(math.isfinite(x) and abs(x) <= MAX_MAGNITUDE for x in v):
+            fail(f"non-finite or out-of-range field (|value| > {MAX_MAGNITUDE:g})", n)
+        if n_ids == 1:
+            if ids[0] in line_of:
+                fail(f"vertex {ids[0]} already defined on line {line_of[ids[0]]}", n)
+            line_of[ids[0]] = n
+            if kind == "VERTEX_SE2":
+                out["poses"][ids[0]] = np.array(v)
+            else:
+                out["points"][ids[0]] = np.array(v)
+            continue
+        i, j = ids
+        if i == j:
+            fail(f"edge from vertex {i} to itself", n)
+        edge_lines.append((kind, i, j, n))
+        if kind == "EDGE_SE2":
+            out["edges"].append((i, j, np.array(v[:3]), _info(v[3:], 3, path, n)))
+        elif kind == "EDGE_SE2_XY":
+            out["point_edges"].append((i, j, np.array(v[:2]), _info(v[2:], 2, path, n)))
         else:
-            a = v[4:]
-            info = np.array([[a[0], a[1]], [a[1], a[2]]])
-            out["point_edges"].append((int(v[0]), int(v[1]), np.array(v[2:4]), info))
+            if v[1] <= 0 or v[2] <= 0 or v[3] <= 0:
+                fail("BR needs range > 0, σ_bearing > 0 and σ_range > 0", n)
+            out["br_edges"].append((i, j, np.array(v[:2]), np.array(v[2:4])))
+    _check_graph(out, line_of, edge_lines, fix_lines, path)
     return out
+
+
+def _check_graph(out, line_of, edge_lines, fix_lines, path):
+    """Edges join existing vertices of the right kind; every vertex reaches the gauge."""
+    kind_of = {**{i: "pose" for i in out["poses"]}, **{j: "point" for j in out["points"]}}
+    for kind, i, j, n in edge_lines:
+        for v, want in zip((i, j), _ENDS[kind]):
+            if v not in kind_of:
+                raise LogFormatError(f"{kind} refers to vertex {v}, which no VERTEX "
+                                     f"record defines", path=str(path), line=n)
+            if kind_of[v] != want:
+                raise LogFormatError(f"{kind} needs a {want} vertex, {v} is a "
+                                     f"{kind_of[v]}", path=str(path), line=n)
+    for v, n in fix_lines:
+        if v not in kind_of:
+            raise LogFormatError(f"FIX of vertex {v}, which no VERTEX record defines",
+                                 path=str(path), line=n)
+    if not out["poses"]:
+        raise LogFormatError("no VERTEX_SE2 record", path=str(path))
+    out["fixed"] = sorted({v for v, _ in fix_lines})
+    # union-find: a vertex the edges do not tie to a fixed vertex leaves the
+    # least-squares problem singular (its own gauge)
+    parent = {v: v for v in kind_of}
+
+    def root(v):
+        while parent[v] != v:
+            parent[v] = parent[parent[v]]
+            v = parent[v]
+        return v
+
+    for _, i, j, _n in edge_lines:
+        parent[root(i)] = root(j)
+    anchors = {root(v) for v in (out["fixed"] or [min(out["poses"])])}
+    loose = sorted(v for v in kind_of if root(v) not in anchors)
+    if loose:
+        raise LogFormatError(f"vertex {loose[0]} (and {len(loose) - 1} more) is not "
+                             f"connected by edges to a fixed vertex (the lowest pose id "
+                             f"when no FIX record)", path=str(path), line=line_of[loose[0]])
+
+
+def is_g2o(path) -> bool:
+    """Whether ``path`` looks like a g2o graph: a ``.g2o`` name, or a first record
+    that is a g2o one (VERTEX_*, EDGE_*, FIX) rather than an event-log record."""
+    from pathlib import Path
+    p = Path(path)
+    if p.suffix.lower() == ".g2o":
+        return True
+    try:
+        with open(p, encoding="utf-8", errors="replace") as fh:
+            for _, line in zip(range(1000), fh):
+                f = line.split("#", 1)[0].split()
+                if f:
+                    return f[0].startswith(("VERTEX_", "EDGE_")) or f[0] == _FIX
+    except OSError:
+        return False
+    return False
 
 
 def log_to_g2o(records, path, settings=None, landmarks="xy") -> dict:

@@ -37,7 +37,7 @@ from ..types import Obs
 from .graph import PoseGraph, build_graph, row_estimates
 
 __all__ = ["require_gtsam", "run_smoother", "Isam2Smoother", "adjoint", "vector_to_tangent",
-           "tangent_to_vector", "EkfFrontend"]
+           "tangent_to_vector", "EkfFrontend", "robust", "lm_params"]
 
 _PRIOR_FLOOR = 1e-6
 
@@ -109,6 +109,26 @@ class EkfFrontend:
         return {int(i) for i in self.ekf.landmarks()[0]}
 
 
+def robust(gtsam, base, sm):
+    """``base`` inside the robust kernel ``sm.kernel`` (Huber, Cauchy) of width ``sm.kernel_k``."""
+    if sm.kernel == "huber":
+        return gtsam.noiseModel.Robust.Create(
+            gtsam.noiseModel.mEstimator.Huber.Create(sm.kernel_k), base)
+    if sm.kernel == "cauchy":
+        return gtsam.noiseModel.Robust.Create(
+            gtsam.noiseModel.mEstimator.Cauchy.Create(sm.kernel_k), base)
+    return base
+
+
+def lm_params(gtsam, sm):
+    """Levenberg–Marquardt parameters: GTSAM's defaults but the iteration cap and tolerance."""
+    p = gtsam.LevenbergMarquardtParams()
+    p.setMaxIterations(sm.max_iterations)
+    p.setRelativeErrorTol(sm.rel_tol)
+    p.setAbsoluteErrorTol(0.0)
+    return p
+
+
 class _Model:
     """Noise models, keys and the sensor-offset maps shared by both back-ends."""
 
@@ -122,14 +142,7 @@ class _Model:
         self.ad_sinv = adjoint(np.array([self.Sinv.x(), self.Sinv.y(), self.Sinv.theta()]))
         self.ad_s = adjoint(self.S)
         base = gtsam.noiseModel.Diagonal.Sigmas(np.array([s.sigma_bearing_rad, s.sigma_range_m]))
-        sm = s.smoother
-        if sm.kernel == "huber":
-            base = gtsam.noiseModel.Robust.Create(
-                gtsam.noiseModel.mEstimator.Huber.Create(sm.kernel_k), base)
-        elif sm.kernel == "cauchy":
-            base = gtsam.noiseModel.Robust.Create(
-                gtsam.noiseModel.mEstimator.Cauchy.Create(sm.kernel_k), base)
-        self.br_noise = base
+        self.br_noise = robust(gtsam, base, s.smoother)
         self.R = np.diag([s.sigma_range_m ** 2, s.sigma_bearing_rad ** 2])
 
     def X(self, k):
@@ -429,10 +442,7 @@ def _batch(g, m: _Model, graph: PoseGraph, init_poses, init_lm, counts):
         fg.add(m.br(k, j, z))
     for j in lm:
         vals.insert(m.L(j), g.Point2(*init_lm[j]))
-    p = g.LevenbergMarquardtParams()
-    p.setMaxIterations(s.smoother.max_iterations)
-    p.setRelativeErrorTol(s.smoother.rel_tol)
-    p.setAbsoluteErrorTol(0.0)
+    p = lm_params(g, s.smoother)
     opt = g.LevenbergMarquardtOptimizer(fg, vals, p)
     res = opt.optimize()
     counts["iterations"] = int(opt.iterations())
