@@ -1,12 +1,14 @@
 """Benchmark: EKF vs iSAM2 vs batch Levenberg–Marquardt on the same logs (issue 16).
 
 One run, side by side: time, ATE and mean pose NEES on simulated logs (known ids and
-unknown ids), position RMS on MRCLAM (known ids, every robot) and on Victoria Park
-(against GPS, with the worst stretch). The "GTSAM LM" column is an independent optimum:
-the log written as a g2o graph with GTSAM ``BR`` landmark records
-(``slamnav convert log LOG --to g2o --g2o-landmarks br``), read back with GTSAM's own
-``readG2o`` and solved by GTSAM's ``LevenbergMarquardtOptimizer`` with default
-parameters: slamnav writes the file, GTSAM alone builds the factors and noise models.
+unknown ids), anchored and aligned ATE and pose NEES on MRCLAM Datasets 1 and 2 (known
+ids, every robot) and position RMS on Victoria Park (against GPS, with the worst
+stretch). The "GTSAM LM" column is an independent optimum: the log written as a g2o
+graph with GTSAM ``BR`` landmark records (``slamnav convert log LOG --to g2o
+--g2o-landmarks br``), read back with GTSAM's own ``readG2o`` and solved by GTSAM's
+``LevenbergMarquardtOptimizer`` with default parameters: slamnav writes the file, GTSAM
+builds the factors and noise models (the range-bearing ones then put inside the same
+robust kernel as the back-ends', Huber by default, with ``cloneWithNewNoiseModel``).
 "isam2-own" is isam2 associating with its own gating (no EKF).
 
     .venv/bin/python benchmarks/bench_backends.py                      # everything
@@ -35,8 +37,13 @@ ROOT = Path(__file__).resolve().parents[1]
 DATA = Path(os.environ.get("SLAMNAV_DATA", ROOT.parent / "shared" / "data"))
 
 
-def independent_lm(records, sigma_r, sigma_b):
-    """Poses (K, 3) of GTSAM's LM on the log's g2o graph read with readG2o."""
+def independent_lm(records, sigma_r, sigma_b, smoother=None):
+    """Poses (K, 3) of GTSAM's LM on the log's g2o graph read with readG2o.
+
+    With ``smoother.kernel`` (the back-ends' default is Huber) every range-bearing factor
+    readG2o made is given the same GTSAM robust noise model (``cloneWithNewNoiseModel``),
+    so that both solve the same graph.
+    """
     import gtsam
 
     from slamnav.config.slam import SlamSettings
@@ -47,6 +54,15 @@ def independent_lm(records, sigma_r, sigma_b):
         s = SlamSettings(association="known", sigma_range_m=sigma_r, sigma_bearing_rad=sigma_b)
         log_to_g2o(records, f, s, landmarks="br")
         fg, vals = gtsam.readG2o(f, False)
+    kernel = None if smoother is None else smoother.kernel
+    if kernel in ("huber", "cauchy"):
+        est = (gtsam.noiseModel.mEstimator.Huber if kernel == "huber"
+               else gtsam.noiseModel.mEstimator.Cauchy).Create(smoother.kernel_k)
+        for i in range(fg.size()):
+            f = fg.at(i)
+            if isinstance(f, gtsam.BearingRangeFactor2D):
+                fg.replace(i, f.cloneWithNewNoiseModel(
+                    gtsam.noiseModel.Robust.Create(est, f.noiseModel())))
     fg.add(gtsam.PriorFactorPose2(0, gtsam.Pose2(), gtsam.noiseModel.Isotropic.Sigma(3, 1e-6)))
     res = gtsam.LevenbergMarquardtOptimizer(fg, vals).optimize()
     n = sum(1 for k in res.keys() if gtsam.Symbol(k).chr() == 0)
@@ -108,7 +124,8 @@ def synthetic(scenario: str, seeds, duration: float, sets=()):
                 r["isam2-own"] = (m["ate_rmse_m"], m["mean_pose_nees"], wall)
             if known:
                 t0 = time.perf_counter()
-                ref = independent_lm(recs, sc.sensor.sigma_range_m, sc.sensor.sigma_bearing_rad)
+                ref = independent_lm(recs, sc.sensor.sigma_range_m, sc.sensor.sigma_bearing_rad,
+                                     base.smoother)
                 rows_k = key_rows(recs, sim.times)
                 r["lm"] = (_ate(ref, sim.poses[rows_k]), None, time.perf_counter() - t0)
                 # the ratios compare keyframe poses only (the independent graph has no others)
@@ -148,7 +165,7 @@ def _dataset_row(name, path, backend, robot=None, known=False, extra=None):
     st = dataset_settings(ds, {"backend": backend, **(extra or {})}, known_ids=known)
     res = run_dataset(ds, st)
     wall = time.perf_counter() - t0
-    ev = ds.truth.reference().evaluate(res.run.times, res.run.poses,
+    ev = ds.truth.reference().evaluate(res.run.times, res.run.poses, covs=res.run.pose_covs,
                                        initial_pose=st.initial_pose)
     tq, err = ev.t, np.hypot(ev.err[:, 0], ev.err[:, 1])  # position error at the estimate's times
     # worst 100 s stretch: the largest mean error over a 100 s window
@@ -157,26 +174,31 @@ def _dataset_row(name, path, backend, robot=None, known=False, extra=None):
         sel = (tq >= t) & (tq < t + 100.0)
         if sel.sum() > 5 and err[sel].mean() > worst:
             worst, at = float(err[sel].mean()), float(t - tq[0])
-    return {"rmse": res.metrics["ate_rmse_m"], "max": float(err.max()),
+    nees = np.asarray(ev.nees, float)
+    nees = nees[np.isfinite(nees)]
+    return {"rmse": res.metrics["ate_rmse_m"], "aligned": res.metrics["ate_aligned_rmse_m"],
+            "nees_median": float(np.median(nees)) if nees.size else float("nan"),
+            "max": float(err.max()),
             "max_at": float(tq[np.argmax(err)] - tq[0]), "worst100": worst, "worst_at": at,
             "slam_s": res.metrics["slam_wall_s"], "cpu_s": res.metrics["slam_cpu_s"],
             "wall_s": wall}
 
 
-def mrclam(robots):
-    p = DATA / "mrclam_dataset1"
-    if not p.is_dir():
-        print(f"\nMRCLAM: {p} absent, skipped")
-        return
-    print("\nMRCLAM Dataset 1, known ids: position RMS m (SLAM wall s)")
-    print("robot | ekf | isam2 | isam2 + Huber | isam2 / ekf")
-    for r in robots:
-        e = _dataset_row("mrclam", p, "ekf", robot=r, known=True)
-        i = _dataset_row("mrclam", p, "isam2", robot=r, known=True)
-        h = _dataset_row("mrclam", p, "isam2", robot=r, known=True,
-                         extra={"smoother": {"kernel": "huber"}})
-        print(f"{r} | {e['rmse']:.3f} ({e['slam_s']:.1f}) | {i['rmse']:.3f} ({i['slam_s']:.1f}) | "
-              f"{h['rmse']:.3f} ({h['slam_s']:.1f}) | {i['rmse'] / e['rmse']:.3f}")
+def mrclam(robots, datasets=(1, 2)):
+    """Every robot of MRCLAM Datasets 1 and 2, known ids: EKF, isam2, batch."""
+    print("\nMRCLAM, known ids: anchored ATE m / aligned ATE m / pose NEES median / SLAM CPU s")
+    print("dataset robot | ekf | isam2 | batch | isam2 / ekf (anchored)")
+    for d in datasets:
+        p = DATA / f"mrclam_dataset{d}"
+        if not p.is_dir():
+            print(f"MRCLAM: {p} absent, skipped")
+            continue
+        for r in robots:
+            row = {b: _dataset_row("mrclam", p, b, robot=r, known=True)
+                   for b in ("ekf", "isam2", "batch")}
+            cells = " | ".join(f"{x['rmse']:.3f} / {x['aligned']:.3f} / {x['nees_median']:.2f}"
+                               f" / {x['cpu_s']:.1f}" for x in row.values())
+            print(f"D{d} r{r} | {cells} | {row['isam2']['rmse'] / row['ekf']['rmse']:.3f}")
 
 
 def victoria_park():
@@ -204,6 +226,8 @@ def main() -> int:
     ap.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
                     help="scenario override, e.g. --set sensor.sigma_range_m=0.1")
     ap.add_argument("--robots", type=int, nargs="+", default=[1, 2, 3, 4, 5])
+    ap.add_argument("--datasets", type=int, nargs="+", default=[1, 2], choices=[1, 2],
+                    help="MRCLAM datasets")
     a = ap.parse_args()
     try:
         import gtsam  # noqa: F401
@@ -214,7 +238,7 @@ def main() -> int:
     if "synthetic" in a.only:
         synthetic(a.scenario, list(range(a.seeds)), a.duration, a.sets)
     if "mrclam" in a.only:
-        mrclam(a.robots)
+        mrclam(a.robots, a.datasets)
     if "vp" in a.only:
         victoria_park()
     return 0

@@ -87,15 +87,21 @@ def test_tangent_maps_and_adjoint_match_gtsam():
 
 
 # ---------------------------------------------------------------- back-ends
+def _huber(model):
+    """GTSAM's Huber (k = 1.345, the back-ends' default kernel) around ``model``."""
+    return gtsam.noiseModel.Robust.Create(gtsam.noiseModel.mEstimator.Huber.Create(1.345), model)
+
+
 def _independent_lm(records, sigma_r, sigma_b):
-    """GTSAM LM on the same graph written without slamnav.smoothing (no sensor offset)."""
+    """GTSAM LM on the same graph written without slamnav.smoothing (no sensor offset;
+    range-bearing factors inside the default Huber kernel)."""
     from slamnav.models.noise import odometry_cov
     X = lambda k: gtsam.symbol("x", k)   # noqa: E731
     L = lambda j: gtsam.symbol("l", j)   # noqa: E731
     fg, vals = gtsam.NonlinearFactorGraph(), gtsam.Values()
     fg.add(gtsam.PriorFactorPose2(X(0), gtsam.Pose2(), gtsam.noiseModel.Isotropic.Sigma(3, 1e-6)))
     vals.insert(X(0), gtsam.Pose2())
-    br = gtsam.noiseModel.Diagonal.Sigmas(np.array([sigma_b, sigma_r]))
+    br = _huber(gtsam.noiseModel.Diagonal.Sigmas(np.array([sigma_b, sigma_r])))
     k, cur, seen, times = 0, gtsam.Pose2(), set(), {}
     for r in records:
         if isinstance(r, Odom):
@@ -115,7 +121,10 @@ def _independent_lm(records, sigma_r, sigma_b):
                 seen.add(r.id)
                 vals.insert(L(r.id), cur.transformFrom(
                     np.array([r.range * np.cos(r.bearing), r.range * np.sin(r.bearing)])))
-    res = gtsam.LevenbergMarquardtOptimizer(fg, vals).optimize()
+    p = gtsam.LevenbergMarquardtParams()
+    p.setRelativeErrorTol(1e-12)
+    p.setAbsoluteErrorTol(0.0)
+    res = gtsam.LevenbergMarquardtOptimizer(fg, vals, p).optimize()
     return np.array([[res.atPose2(X(i)).x(), res.atPose2(X(i)).y(), res.atPose2(X(i)).theta()]
                      for i in range(k + 1)])
 
@@ -133,6 +142,10 @@ def test_batch_and_isam2_reach_the_independent_optimum_known_ids():
            for b, r in runs.items()}
     ate_ref = float(np.sqrt(np.mean(np.sum((ref[:, :2] - true[:, :2]) ** 2, 1))))
     assert np.allclose(runs["batch"].poses, ref, atol=1e-6)
+    # the final LM polish of the isam2 estimate (smoother.polish) reaches the optimum too
+    assert np.allclose(runs["isam2"].poses, ref, atol=1e-4)
+    assert runs["isam2"].counts["polish"]["error_after"] <= runs["isam2"].counts["polish"][
+        "error_before"]
     assert ate["batch"] <= 1.02 * ate_ref and ate["isam2"] <= 1.05 * ate_ref
     for r in runs.values():
         assert r.map_ids.size >= 10 and r.nis.size == 0
@@ -193,8 +206,9 @@ def test_robust_kernels_and_outlier_rejection_fix_a_wrong_association():
         r = recs[i]
         recs[i] = Obs(r.t, r.range, r.bearing, (r.id + 7) % 20)
     res = {}
-    for name, sm in (("plain", {}), ("huber", {"kernel": "huber"}),
-                     ("cauchy", {"kernel": "cauchy"}), ("reject", {"reject_prob": 0.999})):
+    for name, sm in (("plain", {"kernel": "none"}), ("huber", {"kernel": "huber"}),
+                     ("cauchy", {"kernel": "cauchy"}),
+                     ("reject", {"kernel": "none", "reject_prob": 0.999})):
         s = sc.slam.model_copy(update={"backend": "batch",
                                        "smoother": sc.slam.smoother.model_copy(update=sm)})
         run = run_backend(recs, s)
@@ -299,8 +313,15 @@ def test_g2o_export_is_read_by_gtsam_and_gives_the_same_optimum(simlog, tmp_path
     assert fg.size() == 300 and vals.size() == 301 + len(g["points"])  # skips EDGE_SE2_XY
     fg, vals = gtsam.readG2o(str(br), False)
     assert fg.size() == 300 + len(g["point_edges"])
+    for i in range(fg.size()):      # the back-ends' default kernel on GTSAM's own factors
+        f = fg.at(i)
+        if isinstance(f, gtsam.BearingRangeFactor2D):
+            fg.replace(i, f.cloneWithNewNoiseModel(_huber(f.noiseModel())))
     fg.add(gtsam.PriorFactorPose2(0, gtsam.Pose2(), gtsam.noiseModel.Isotropic.Sigma(3, 1e-6)))
-    res = gtsam.LevenbergMarquardtOptimizer(fg, vals).optimize()
+    lp = gtsam.LevenbergMarquardtParams()
+    lp.setRelativeErrorTol(1e-12)
+    lp.setAbsoluteErrorTol(0.0)
+    res = gtsam.LevenbergMarquardtOptimizer(fg, vals, lp).optimize()
     assert main(["slam", str(simlog / "log.txt"), "--out", str(tmp_path / "b"), "--known-ids",
                  "--backend", "batch", "-q"]) == 0
     from slamnav.io.results import read_poses_csv

@@ -45,7 +45,11 @@ class SmootherSettings(Settings):
     ----------
     kernel : {"none", "huber", "cauchy"}
         Robust kernel on the range-bearing factors (whitened residual, so ``kernel_k``
-        is in standard deviations).
+        is in standard deviations). Default Huber: a smoother keeps every factor at
+        full weight for the whole run, so one gross error (a misread range, a wrong
+        association) pulls on every pose, where the EKF's one update of it is diluted by
+        the later ones; Huber is convex (no new local minima, unlike Cauchy) and
+        costs about 5 % efficiency on Gaussian residuals (k = 1.345).
     kernel_k : float
         Kernel width, σ.
     association : {"frontend", "backend"}
@@ -71,6 +75,11 @@ class SmootherSettings(Settings):
         a back-substitution; the estimate itself is exact either way).
     final_iterations : int
         isam2: extra updates without new factors after the last scan (converge).
+    polish : bool
+        isam2: after the last update, Levenberg–Marquardt over the whole graph from the
+        iSAM2 estimate (which stops within its relinearisation threshold of the
+        optimum; stopped at a relative error decrease of 1e-5 or ``rel_tol``), and the
+        marginals from that; the estimate during the run is iSAM2's.
     init : {"ekf", "dead-reckoning"}
         batch: initial values from the EKF's estimates or from composed odometry and
         each landmark's first sighting.
@@ -80,7 +89,7 @@ class SmootherSettings(Settings):
         batch: relative error decrease that stops Levenberg–Marquardt.
     """
 
-    kernel: Literal["none", "huber", "cauchy"] = "none"
+    kernel: Literal["none", "huber", "cauchy"] = "huber"
     kernel_k: float = Field(1.345, gt=0)
     association: Literal["frontend", "backend"] = "frontend"
     reject_prob: float = Field(1.0, gt=0, le=1)
@@ -90,6 +99,7 @@ class SmootherSettings(Settings):
     wildfire_threshold: float = Field(0.001, ge=0)
     reanchor_every: int = Field(10, ge=1)
     final_iterations: int = Field(2, ge=0)
+    polish: bool = True
     init: Literal["ekf", "dead-reckoning"] = "ekf"
     max_iterations: int = Field(100, ge=1)
     rel_tol: float = Field(1e-9, gt=0)

@@ -40,6 +40,7 @@ __all__ = ["require_gtsam", "run_smoother", "Isam2Smoother", "adjoint", "vector_
            "tangent_to_vector", "EkfFrontend", "robust", "lm_params"]
 
 _PRIOR_FLOOR = 1e-6
+_POLISH_REL_TOL = 1e-5
 
 
 def require_gtsam():
@@ -627,4 +628,31 @@ def _isam2(m: _Model, graph: PoseGraph, own_gating: bool, counts, progress, on_u
     counts["relinearized"] = sm_.n_relinearized
     counts["factors_br"] = n_br
     values = sm_.isam.calculateEstimate()
-    return values, sm_.isam.marginalCovariance, sm_.landmarks
+    if not sm.polish:
+        return values, sm_.isam.marginalCovariance, sm_.landmarks
+    values, marg_fn = _polish(m.g, sm_.isam, values, sm, counts)
+    return values, marg_fn, sm_.landmarks
+
+
+def _polish(g, isam, values, sm, counts):
+    """Levenberg–Marquardt over iSAM2's own graph from its estimate, and the marginals.
+
+    iSAM2 relinearises only the variables whose update exceeds the threshold (and a
+    robust kernel's weights only with them), so its estimate can stop short of the
+    graph's optimum; started there, LM needs a few iterations to reach it.
+    """
+    full = isam.getFactorsUnsafe()
+    fg = g.NonlinearFactorGraph()
+    for i in range(full.size()):
+        if full.exists(i):          # factors removed by reject_outliers are gone
+            fg.push_back(full.at(i))
+    p = lm_params(g, sm)
+    # GTSAM's default stop: from iSAM2's estimate 1e-9 buys nothing (Victoria Park:
+    # 2 iterations to 2211.92, then 50 more and 11 s CPU to 2211.88)
+    p.setRelativeErrorTol(max(sm.rel_tol, _POLISH_REL_TOL))
+    opt = g.LevenbergMarquardtOptimizer(fg, values, p)
+    res = opt.optimize()
+    counts["polish"] = {"iterations": int(opt.iterations()),
+                        "error_before": float(fg.error(values)),
+                        "error_after": float(fg.error(res))}
+    return res, g.Marginals(fg, res).marginalCovariance
