@@ -78,8 +78,8 @@ class SmootherSettings(Settings):
     polish : bool
         isam2: after the last update, Levenberg–Marquardt over the whole graph from the
         iSAM2 estimate (which stops within its relinearisation threshold of the
-        optimum; stopped at a relative error decrease of 1e-5 or ``rel_tol``), and the
-        marginals from that; the estimate during the run is iSAM2's.
+        optimum; stopped like the batch, by ``max_iterations`` and ``rel_tol``), and
+        the marginals from that; the estimate during the run is iSAM2's.
     init : {"ekf", "dead-reckoning"}
         batch: initial values from the EKF's estimates or from composed odometry and
         each landmark's first sighting.

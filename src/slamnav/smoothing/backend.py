@@ -40,7 +40,6 @@ __all__ = ["require_gtsam", "run_smoother", "Isam2Smoother", "adjoint", "vector_
            "tangent_to_vector", "EkfFrontend", "robust", "lm_params"]
 
 _PRIOR_FLOOR = 1e-6
-_POLISH_REL_TOL = 1e-5
 
 
 def require_gtsam():
@@ -646,11 +645,10 @@ def _polish(g, isam, values, sm, counts):
     for i in range(full.size()):
         if full.exists(i):          # factors removed by reject_outliers are gone
             fg.push_back(full.at(i))
-    p = lm_params(g, sm)
-    # GTSAM's default stop: from iSAM2's estimate 1e-9 buys nothing (Victoria Park:
-    # 2 iterations to 2211.92, then 50 more and 11 s CPU to 2211.88)
-    p.setRelativeErrorTol(max(sm.rel_tol, _POLISH_REL_TOL))
-    opt = g.LevenbergMarquardtOptimizer(fg, values, p)
+    # the batch back-end's stop (rel_tol): the optimum is often a flat valley along the
+    # map's rotation about the start, where a looser stop leaves the poses centimetres
+    # away (MRCLAM D1 r5: error 3313.889 at 1e-5, 3313.881 at 1e-9, ATE 0.25 vs 0.22 m)
+    opt = g.LevenbergMarquardtOptimizer(fg, values, lm_params(g, sm))
     res = opt.optimize()
     counts["polish"] = {"iterations": int(opt.iterations()),
                         "error_before": float(fg.error(values)),
