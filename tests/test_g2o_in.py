@@ -87,6 +87,22 @@ def test_bad_graph_is_named_with_file_and_line(tmp_path, text, msg, line):
     assert msg in str(e.value)
 
 
+def test_endless_or_binary_graph_is_refused_at_once(tmp_path):
+    import os
+    import time
+    if os.path.exists("/dev/zero"):
+        link = tmp_path / "zero.g2o"
+        link.symlink_to("/dev/zero")
+        t0 = time.perf_counter()
+        with pytest.raises(LogFormatError, match="zero.g2o:1: line longer than"):
+            read_g2o(link)
+        assert time.perf_counter() - t0 < 10
+    f = tmp_path / "bin.g2o"
+    f.write_bytes(b"VERTEX_SE2 0 0 0 0\n\xff\xfe\n")
+    with pytest.raises(LogFormatError, match="bin.g2o:2: not UTF-8"):
+        read_g2o(f)
+
+
 def test_is_g2o_sniffs_the_first_record(tmp_path):
     assert is_g2o(_write(tmp_path, "x", "a.g2o"))
     assert is_g2o(_write(tmp_path, "# c\n\nVERTEX_SE2 0 0 0 0\n", "a.txt"))

@@ -28,7 +28,8 @@ from ..errors import LogFormatError
 from ..geometry.se2 import compose
 from ..smoothing.backend import vector_to_tangent
 from .atomic import write_text
-from .files import MAX_ID, MAX_MAGNITUDE, read_text_file
+from .eventlog import MAX_LINE_BYTES
+from .files import MAX_ID, MAX_MAGNITUDE, open_binary
 
 __all__ = ["write_g2o", "g2o_text", "read_g2o", "is_g2o", "polar_to_robot", "log_to_g2o"]
 
@@ -184,7 +185,6 @@ def read_g2o(path):
         not exist or is of the wrong kind; a vertex not connected by edges to a fixed
         one (the lowest pose id when nothing is fixed).
     """
-    text = read_text_file(path)
     out = {"poses": {}, "points": {}, "edges": [], "point_edges": [], "br_edges": [],
            "fixed": []}
     line_of: dict[int, int] = {}
@@ -194,7 +194,7 @@ def read_g2o(path):
     def fail(msg, n):
         raise LogFormatError(msg, path=str(path), line=n)
 
-    for n, line in enumerate(text.splitlines(), start=1):
+    for n, line in enumerate(_lines(path), start=1):
         f = line.split("#", 1)[0].split()
         if not f:
             continue
@@ -240,6 +240,26 @@ def read_g2o(path):
             out["br_edges"].append((i, j, np.array(v[:2]), np.array(v[2:4])))
     _check_graph(out, line_of, edge_lines, fix_lines, path)
     return out
+
+
+def _lines(path):
+    """The file's lines as text, each at most MAX_LINE_BYTES (so /dev/zero or a binary
+    file is refused at once instead of read whole); a last line without newline is fine
+    (GTSAM's example files end so)."""
+    with open_binary(path, LogFormatError, "g2o file") as fh:
+        n = 0
+        while True:
+            raw = fh.readline(MAX_LINE_BYTES + 1)
+            if not raw:
+                return
+            n += 1
+            if len(raw) > MAX_LINE_BYTES:
+                raise LogFormatError(f"line longer than {MAX_LINE_BYTES} bytes (not a g2o "
+                                     f"graph?)", path=str(path), line=n)
+            try:
+                yield raw.decode("utf-8")
+            except UnicodeDecodeError:
+                raise LogFormatError("not UTF-8 text", path=str(path), line=n) from None
 
 
 def _check_graph(out, line_of, edge_lines, fix_lines, path):
@@ -288,11 +308,14 @@ def is_g2o(path) -> bool:
     if p.suffix.lower() == ".g2o":
         return True
     try:
-        with open(p, encoding="utf-8", errors="replace") as fh:
-            for _, line in zip(range(1000), fh):
-                f = line.split("#", 1)[0].split()
+        with open(p, "rb") as fh:
+            for _ in range(1000):
+                raw = fh.readline(MAX_LINE_BYTES + 1)
+                if not raw or len(raw) > MAX_LINE_BYTES:
+                    return False        # the event-log reader names what is wrong
+                f = raw.split(b"#", 1)[0].split()
                 if f:
-                    return f[0].startswith(("VERTEX_", "EDGE_")) or f[0] == _FIX
+                    return f[0].startswith((b"VERTEX_", b"EDGE_")) or f[0] == _FIX.encode()
     except OSError:
         return False
     return False
