@@ -101,10 +101,11 @@ def test_mrclam_known_ids_well_below_dead_reckoning(robot):
     assert m["ate_rmse_m"] < 0.4 * m["dead_reckoning"]["ate_rmse_m"]
 
 
-#: Unknown association (nearest neighbour, FEJ), measured: 1.02/5.06, 0.30/2.70,
-#: 0.16/3.98, 0.64/1.58, 1.75/3.18 m — at most 0.55 of dead reckoning's. Landmarks 6
-#: and 7 stand 0.73 m apart, so some decisions are close calls and small setting
-#: changes move single robots (see the README); the bound keeps a margin.
+#: Unknown association (nearest neighbour, FEJ, the drive model), measured 2026-12-17:
+#: 3.20/4.64, 0.23/3.07, 0.20/4.12, 0.69/1.39, 1.38/3.66 m — at most 0.69 of dead
+#: reckoning's (robot 1 loses the map after a turn the model gets 20° wrong; see
+#: docs/real-data.md). Landmarks 6 and 7 stand 0.73 m apart, so some decisions are close
+#: calls and small setting changes move single robots.
 @pytest.mark.slow
 @pytest.mark.parametrize("robot", [1, 2, 3, 4, 5])
 def test_mrclam_unknown_ids_well_below_dead_reckoning(robot):
@@ -112,6 +113,18 @@ def test_mrclam_unknown_ids_well_below_dead_reckoning(robot):
     m = run_dataset(ds, dataset_settings(ds)).metrics
     assert m["association"] == "nn"
     assert m["ate_rmse_m"] < 0.7 * m["dead_reckoning"]["ate_rmse_m"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("robot", [1, 2, 3, 4, 5])
+def test_mrclam_dataset2_known_ids_meet_the_target_with_the_drive_model(robot):
+    """Issue 13 target on a recording the drive model's fixed value (v_turn_coef, from
+    Dataset 1's Vicon) was not set on: known ids <= 0.5 m on every robot (measured
+    0.16/0.20/0.36/0.31/0.31 m; without the model 0.32/0.21/0.59/0.56/0.22 m)."""
+    ds = load_dataset("mrclam", need("mrclam_dataset2"), robot=robot, known_ids=True)
+    assert ds.counts["calibration"]["odom_tau_s"] > 0      # estimated from the log
+    m = run_dataset(ds, dataset_settings(ds, known_ids=True)).metrics
+    assert m["ate_rmse_m"] <= 0.5
 
 
 @pytest.mark.slow
