@@ -1,4 +1,5 @@
-"""``slamnav calibrate mrclam PATH | LOG``: odometry scales estimated from the log itself."""
+"""``slamnav calibrate mrclam PATH | LOG``: odometry scales and the drive's time constant
+estimated from the log itself."""
 
 from __future__ import annotations
 
@@ -16,9 +17,10 @@ from ._options import out_file
               default=None,
               help="Write the results here (JSON).")
 def command(what, path, robots, out):
-    """Estimate the odometry scales (actual / commanded turn rate and speed) from a log
-    without ground truth or landmark ids: 'slamnav calibrate mrclam PATH [--robot N]' or
-    'slamnav calibrate LOG'. Prints them and writes them with --out."""
+    """Estimate the odometry scales (actual / commanded turn rate and speed) and the
+    drive's time constant from a log without ground truth or landmark ids: 'slamnav
+    calibrate mrclam PATH [--robot N]' or 'slamnav calibrate LOG'. Prints them and
+    writes them with --out."""
     from .. import api
 
     results = api.calibrate(what, path, robots=robots, out=out)
