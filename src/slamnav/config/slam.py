@@ -174,6 +174,19 @@ class SlamSettings(Settings):
         (:mod:`slamnav.smoothing`, needs the ``gtsam`` extra).
     smoother : SmootherSettings
         Options of the smoothing back-ends.
+    hypotheses : int
+        Unknown association: a bank of this many EKF hypotheses
+        (:mod:`slamnav.slam.hypotheses`, track-splitting with pruning); 1 = off, the
+        single filter. Ignored with ``association="known"`` and by the smoothers.
+    hypothesis_margin_d2 : float
+        A decision branches when an alternative is this close in d²: another landmark
+        inside the gate at most this much farther than the chosen one, or a match within
+        this much of the gate (child: a new landmark); dropped "ambiguous" observations
+        always branch into a new landmark.
+    hypothesis_new_log_density : float
+        Log density (per m·rad) scored for an observation explained as a new landmark
+        or as clutter: uniform over 0–10 m of range and all 2π of bearing,
+        −log(10 · 2π) ≈ −4.14 (a sensor-space volume, not fitted to any data).
     """
 
     association: Literal["jcbb", "nn", "known"] = "jcbb"
@@ -200,6 +213,9 @@ class SlamSettings(Settings):
     backend: Literal["ekf", "isam2", "batch"] = "ekf"
     smoother: SmootherSettings = SmootherSettings()
     kernels: Literal["auto", "numpy", "numba"] | None = None
+    hypotheses: int = Field(1, ge=1, le=64)
+    hypothesis_margin_d2: float = Field(4.0, gt=0)
+    hypothesis_new_log_density: float = -math.log(10.0 * 2.0 * math.pi)
 
     @model_validator(mode="after")
     def _gates_ordered(self):

@@ -416,7 +416,8 @@ class EkfSlam:
             self._lower_ok = True
 
     # ------------------------------------------------------------------ update
-    def update(self, t: float, z, ids: Sequence[int] | None = None) -> list[Decision]:
+    def update(self, t: float, z, ids: Sequence[int] | None = None, *,
+               assign=None) -> list[Decision]:
         """Absorb all observations of one time step (§2.4): associate, correct, add.
 
         Parameters
@@ -428,6 +429,10 @@ class EkfSlam:
         ids : sequence of int, shape (k,), optional
             Known landmark ids (required when ``association == "known"``; ignored
             otherwise). None or a negative id marks an observation without one.
+        assign : sequence of int, shape (k,), optional
+            Unknown association only: the decision per observation instead of the
+            association's (a landmark slot ≥ 0, −1 a new landmark, −2 drop as
+            ambiguous); used by :mod:`.hypotheses` for its branches.
 
         Returns
         -------
@@ -452,7 +457,7 @@ class EkfSlam:
                                  key="slam.association")
             pairs, new = self._associate_known(z, ids, ok, decisions)
         else:
-            pairs, new = self._associate_auto(z, ok, decisions)
+            pairs, new = self._associate_auto(z, ok, decisions, assign)
         if pairs:
             if self._xl is not None:
                 px, py = float(self._x[0]), float(self._x[1])
@@ -512,9 +517,11 @@ class EkfSlam:
                 pairs.append((i, slot, math.nan))
         return pairs, new
 
-    def _associate_auto(self, z, ok, decisions):
+    def _associate_auto(self, z, ok, decisions, forced=None):
         rows = np.flatnonzero(ok)
         new = []
+        if forced is not None:
+            return self._associate_forced(z, rows, forced, decisions)
         if self._n == 0:
             for i in rows:
                 new.append((int(i), self._take_id()))
@@ -564,6 +571,40 @@ class EkfSlam:
             else:
                 decisions[i] = _decision(i, "ambiguous", None, dmin[r])
         return pairs, new
+
+    def _associate_forced(self, z, rows, forced, decisions):
+        """The pairs and new landmarks of a given decision per observation."""
+        pairs, new = [], []
+        d2 = (self._kb.gate_all(self._x, self._P, self._n, self.R, self._offset_arr,
+                                np.ascontiguousarray(z[rows]), self._xl)[4]
+              if self._n and rows.size else None)
+        for r, i in enumerate(rows.tolist()):
+            a = int(forced[i])
+            dmin = float(d2[r].min()) if d2 is not None else math.inf
+            if a >= 0:
+                d = float(d2[r, a])
+                pairs.append((i, a, d))
+                decisions[i] = _decision(i, "matched", int(self._ids[a]), d)
+            elif a == -1:
+                new.append((i, self._take_id()))
+                decisions[i] = _decision(i, "new", None, dmin)
+            else:
+                decisions[i] = _decision(i, "ambiguous", None, dmin)
+        return pairs, new
+
+    def copy(self) -> "EkfSlam":
+        """An independent copy of this filter (state, covariance, map, counts, logs)."""
+        import copy as _copy
+        e = _new(EkfSlam)
+        for k, v in self.__dict__.items():
+            if isinstance(v, np.ndarray):
+                v = v.copy()
+            elif isinstance(v, (list, dict)):
+                v = type(v)(v)          # their items are immutable (floats, tuples)
+            elif k == "_tracks" and v is not None:
+                v = _copy.deepcopy(v)
+            e.__dict__[k] = v
+        return e
 
     def _jcbb(self, zz, zp, d2, Hx, Hm):
         """Joint compatibility over the individually compatible candidates."""

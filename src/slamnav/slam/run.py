@@ -296,8 +296,15 @@ def run_slam(records: Iterable, settings: SlamSettings | None = None,
     ekf = EkfSlam(s, expected_steps=n_odom + n_scans)
     t_start = time.perf_counter()
     t0 = start_stamp(records, start_t)
-    times, poses, covs, snaps = drive(ekf, iter_steps(records, progress, len(records)),
-                                      n_odom + 1, t0, snapshot_every)
+    bank = None
+    if s.hypotheses > 1 and s.association != "known":
+        from .hypotheses import drive_bank
+        times, poses, covs, snaps, bank = drive_bank(
+            ekf, iter_steps(records, progress, len(records)), t0, snapshot_every)
+        ekf = bank.best
+    else:
+        times, poses, covs, snaps = drive(ekf, iter_steps(records, progress, len(records)),
+                                          n_odom + 1, t0, snapshot_every)
     ids, means, mcovs = ekf.landmarks()
     if snapshot_every:
         snaps.append((ekf.t, ids, means, mcovs))
@@ -315,6 +322,9 @@ def run_slam(records: Iterable, settings: SlamSettings | None = None,
                      if ekf.nis else None),
         "skipped_updates": [m for _, m in ekf.skipped[:100]],
     }
+    if bank is not None:
+        summary["hypotheses"] = {**bank.stats, "final": len(bank.hyps),
+                                 "log_likelihood": [h.score for h in bank.hyps]}
     keep = ekf.confirmed_mask()
     cols = np.concatenate([[0, 1, 2], (3 + 2 * np.flatnonzero(keep)[:, None]
                                        + np.arange(2)).ravel()]).astype(int)

@@ -1,0 +1,251 @@
+"""A small bank of EKF hypotheses for unknown association (track splitting with pruning).
+
+A single filter commits to every association decision; on a camera that sees one to
+three landmarks at a time, one wrong match after the heading has drifted decides the
+rest of the run. The bank keeps up to K filters (:class:`~.ekf.EkfSlam` copies). On
+each scan every hypothesis runs its own association (NN or JCBB, as configured); where
+a decision is a close call its alternatives become children:
+
+* another landmark inside the χ² gate at most ``hypothesis_margin_d2`` farther in d²
+  than the chosen one (when no other observation of the scan took it);
+* a new landmark instead of a match within ``hypothesis_margin_d2`` of the gate;
+* a new landmark instead of dropping an "ambiguous" observation (between the gates).
+
+Each child differs from its parent's own decision in one observation. A hypothesis'
+score is the cumulative log-likelihood of its decisions: −½(d² + log det 2πS) per
+matched observation (its individual innovation before the update) and
+``hypothesis_new_log_density`` per observation explained as a new landmark or clutter
+(a uniform density over the sensor's measurement space, see
+:class:`~slamnav.config.slam.SlamSettings`). Children are scored before they are
+built, the best K of all (ties: parent rank, then child order) are kept, and only
+those are copied and updated. The run's estimate is the best hypothesis at the end,
+with its whole history: pose rows and map snapshots live in a tree of segments shared
+by the hypotheses that descend from a common parent (no copying of the past).
+
+Cox & Hingorani (1996) and Reid (1979) for multiple hypothesis tracking; in SLAM the
+idea of per-hypothesis association is FastSLAM's (Montemerlo et al. 2003), here with
+a handful of full EKFs.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Iterable
+
+import numpy as np
+
+from .ekf import EkfSlam
+
+__all__ = ["HypothesisBank", "drive_bank"]
+
+_LOG_2PI = math.log(2.0 * math.pi)
+
+
+class _Segment:
+    """Pose rows and snapshots since a branch; ``parent`` holds the earlier ones."""
+    __slots__ = ("parent", "rows", "snaps")
+
+    def __init__(self, parent):
+        self.parent = parent
+        self.rows: list = []
+        self.snaps: list = []
+
+    def history(self):
+        """All rows and snapshots from the root to here, in time order."""
+        segs = []
+        s = self
+        while s is not None:
+            segs.append(s)
+            s = s.parent
+        segs.reverse()
+        return ([r for g in segs for r in g.rows], [x for g in segs for x in g.snaps])
+
+
+class _Hyp:
+    __slots__ = ("ekf", "score", "seg")
+
+    def __init__(self, ekf, score, seg):
+        self.ekf, self.score, self.seg = ekf, score, seg
+
+
+def _slot_assignment(decisions, slot_of):
+    """Per observation: landmark slot matched (≥ 0), −1 new/tentative, −2 otherwise."""
+    out = []
+    for d in decisions:
+        if d.kind == "matched":
+            out.append(slot_of[d.landmark_id])
+        elif d.kind in ("new", "tentative"):
+            out.append(-1)
+        else:
+            out.append(-2)
+    return out
+
+
+class HypothesisBank:
+    """Up to ``settings.hypotheses`` EKF-SLAM hypotheses, branched and pruned per scan.
+
+    Parameters
+    ----------
+    ekf : EkfSlam
+        The starting filter (unknown association); it becomes the first hypothesis.
+
+    Attributes
+    ----------
+    hyps : list
+        The hypotheses, best first.
+    stats : dict
+        ``branch_scans`` (scans with at least one alternative scored),
+        ``alternatives`` (scored), ``kept`` (alternatives that survived pruning),
+        ``best_changes`` (scans after which the best hypothesis was another one than
+        before's child by its own decisions).
+    """
+
+    def __init__(self, ekf: EkfSlam):
+        s = ekf.settings
+        self.k = int(s.hypotheses)
+        self.margin = float(s.hypothesis_margin_d2)
+        self.log_new = float(s.hypothesis_new_log_density)
+        self.gate = s.gate_d2
+        self.gate2 = s.new_gate_d2
+        self.hyps = [_Hyp(ekf, 0.0, _Segment(None))]
+        self.stats = {"branch_scans": 0, "alternatives": 0, "kept": 0, "best_changes": 0}
+
+    @property
+    def best(self) -> EkfSlam:
+        """The best hypothesis' filter."""
+        return self.hyps[0].ekf
+
+    def predict(self, odom) -> None:
+        for h in self.hyps:
+            h.ekf.predict(odom)
+
+    def record_row(self, t: float) -> None:
+        """Keep every hypothesis' pose row at ``t``."""
+        for h in self.hyps:
+            e = h.ekf
+            h.seg.rows.append((t, e.pose_view.copy(), e.pose_cov_view.copy()))
+
+    def record_snapshot(self, t: float) -> None:
+        for h in self.hyps:
+            h.seg.snaps.append((t, *h.ekf.landmarks()))
+
+    def _terms(self, e: EkfSlam, z, ok):
+        """d² (k_ok, n) and log det 2πS (n,) before the update; None for an empty map."""
+        rows = np.flatnonzero(ok)
+        if e._n == 0 or rows.size == 0:
+            return rows, None, None
+        e._flush()
+        _, S, _, _, d2 = e._kb.gate_all(e._x, e._P, e._n, e.R, e._offset_arr,
+                                        np.ascontiguousarray(z[rows]), e._xl)
+        logdet = np.log(S[:, 0, 0] * S[:, 1, 1] - S[:, 0, 1] * S[:, 1, 0]) + 2 * _LOG_2PI
+        return rows, np.asarray(d2), logdet
+
+    def _could_branch(self, d2) -> bool:
+        """Conservative: can any observation have an alternative (see the module doc)?"""
+        if d2 is None:
+            return False
+        inside = (d2 < self.gate).sum(axis=1)
+        dmin = d2.min(axis=1)
+        return bool(((inside >= 2) | ((dmin > self.gate - self.margin)
+                                       & (dmin <= self.gate2))).any())
+
+    def update(self, t: float, z) -> None:
+        """One scan: update every hypothesis, score and build the children, prune."""
+        z = np.asarray(z, dtype=float).reshape(-1, 2)
+        ok = z[:, 0] >= self.hyps[0].ekf.settings.min_range_m
+        cands = []       # (−score, parent rank, child order, parent, assign or None)
+        pres = {}
+        branched = False
+        for rank, h in enumerate(self.hyps):
+            e = h.ekf
+            rows, d2, logdet = self._terms(e, z, ok)
+            maybe = self._could_branch(d2)
+            if maybe:
+                pres[rank] = e.copy()
+            slot_of = dict(e._slot_of)
+            dec = e.update(t, z)
+            a = _slot_assignment(dec, slot_of)
+
+            def term(r, slot):
+                if slot >= 0:
+                    return -0.5 * (float(d2[r, slot]) + float(logdet[slot]))
+                return self.log_new
+
+            base = h.score + sum(term(r, a[i]) for r, i in enumerate(rows.tolist()))
+            # observations dropped for min range: same for every hypothesis, no term
+            cands.append((-base, rank, 0, h, None))
+            if not maybe:
+                continue
+            used = {s for s in a if s >= 0}
+            order = 1
+            for r, i in enumerate(rows.tolist()):
+                ai = a[i]
+                ref = float(d2[r, ai]) if ai >= 0 else float(d2[r].min())
+                alts = [int(b) for b in np.flatnonzero((d2[r] < self.gate)
+                                                       & (d2[r] <= ref + self.margin))
+                        if b != ai and b not in used]
+                if (ai >= 0 and d2[r, ai] > self.gate - self.margin) or ai == -2:
+                    alts.append(-1)
+                for b in alts:
+                    f = list(a)
+                    f[i] = b
+                    sc = base - term(r, ai) + term(r, b)
+                    cands.append((-sc, rank, order, h, f))
+                    order += 1
+                    self.stats["alternatives"] += 1
+                    branched = True
+        self.stats["branch_scans"] += branched
+        if not branched:
+            for c in cands:
+                c[3].score = -c[0]
+            self.hyps.sort(key=lambda h: -h.score)      # stable: rank breaks ties
+            return
+        cands.sort(key=lambda c: (c[0], c[1], c[2]))
+        keep = cands[:self.k]
+        n_alt = {}
+        for c in keep:
+            if c[4] is not None:
+                n_alt[c[1]] = n_alt.get(c[1], 0) + 1
+        out = []
+        for neg, rank, _, h, f in keep:
+            if f is None:
+                seg = h.seg if rank not in n_alt else _Segment(h.seg)
+                out.append(_Hyp(h.ekf, -neg, seg))
+                continue
+            n_alt[rank] -= 1
+            pre = pres[rank]
+            child = pre if n_alt[rank] == 0 else pre.copy()
+            child.update(t, z, assign=f)
+            self.stats["kept"] += 1
+            out.append(_Hyp(child, -neg, _Segment(h.seg)))
+        if keep[0][4] is not None or keep[0][1] != 0:
+            self.stats["best_changes"] += 1
+        self.hyps = out
+
+
+def drive_bank(ekf: EkfSlam, steps: Iterable, t0: float, snapshot_every: int | None = None):
+    """:func:`~.run.drive` with a :class:`HypothesisBank` started from ``ekf``.
+
+    Returns
+    -------
+    times (T,), poses (T, 3), covs (T, 3, 3), snapshots, bank
+        The best hypothesis' whole history (two rows at one time: the later).
+    """
+    from .run import PredictStep, ScanStep
+    bank = HypothesisBank(ekf)
+    bank.hyps[0].seg.rows.append((t0, ekf.pose_view.copy(), ekf.pose_cov_view.copy()))
+    for st in steps:
+        if type(st) is PredictStep:
+            bank.predict(st.odom)
+        elif type(st) is ScanStep:
+            bank.update(st.t, st.z)
+            if snapshot_every and bank.best.counts["scans"] % snapshot_every == 0:
+                bank.record_snapshot(st.t)
+        else:
+            bank.record_row(st.t)
+    rows, snaps = bank.hyps[0].seg.history()
+    keep = [j for j in range(len(rows)) if j + 1 == len(rows) or rows[j + 1][0] != rows[j][0]]
+    times = np.array([rows[j][0] for j in keep], dtype=float)
+    poses = np.array([rows[j][1] for j in keep]).reshape(-1, 3)
+    covs = np.array([rows[j][2] for j in keep]).reshape(-1, 3, 3)
+    return times, poses, covs, snaps, bank
