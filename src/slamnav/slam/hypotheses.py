@@ -96,8 +96,8 @@ class HypothesisBank:
     stats : dict
         ``branch_scans`` (scans with at least one alternative scored),
         ``alternatives`` (scored), ``kept`` (alternatives that survived pruning),
-        ``best_changes`` (scans after which the best hypothesis was another one than
-        before's child by its own decisions).
+        ``best_changes`` (scans after which the best hypothesis is not the previous
+        best continued by its own decisions).
     """
 
     def __init__(self, ekf: EkfSlam):
@@ -153,6 +153,7 @@ class HypothesisBank:
         """One scan: update every hypothesis, score and build the children, prune."""
         z = np.asarray(z, dtype=float).reshape(-1, 2)
         ok = z[:, 0] >= self.hyps[0].ekf.settings.min_range_m
+        prev_best = self.hyps[0].ekf
         cands = []       # (−score, parent rank, child order, parent, assign or None)
         pres = {}
         branched = False
@@ -199,7 +200,12 @@ class HypothesisBank:
             for c in cands:
                 c[3].score = -c[0]
             self.hyps.sort(key=lambda h: -h.score)      # stable: rank breaks ties
-            return
+        else:
+            self._prune(cands, pres, t, z)
+        self.stats["best_changes"] += self.hyps[0].ekf is not prev_best
+
+    def _prune(self, cands, pres, t, z):
+        """Keep the best K candidates; copy and update only the alternatives kept."""
         cands.sort(key=lambda c: (c[0], c[1], c[2]))
         keep = cands[:self.k]
         n_alt = {}
@@ -218,8 +224,6 @@ class HypothesisBank:
             child.update(t, z, assign=f)
             self.stats["kept"] += 1
             out.append(_Hyp(child, -neg, _Segment(h.seg)))
-        if keep[0][4] is not None or keep[0][1] != 0:
-            self.stats["best_changes"] += 1
         self.hyps = out
 
 

@@ -1,0 +1,130 @@
+"""The bank of EKF hypotheses (slamnav.slam.hypotheses): off by default, recovers from a
+wrong match, deterministic, never more than K."""
+
+import math
+
+import numpy as np
+import pytest
+
+from slamnav.config.scenario import load_scenario
+from slamnav.config.slam import SlamSettings
+from slamnav.models import range_bearing as rb
+from slamnav.slam import EkfSlam, run_slam
+from slamnav.slam.hypotheses import HypothesisBank
+from slamnav.slam.run import drive, iter_steps, start_stamp
+from slamnav.types import Obs, Odom
+
+# L1 and L2 1 m apart, L3 far to the side
+LMS = np.array([[5.0, 0.5], [5.0, -0.5], [0.0, 5.0]])
+
+
+def _obs(t, pose, which):
+    z = rb.h_batch(np.asarray(pose, float), LMS[which])
+    return [Obs(t, float(r), float(b)) for r, b in z]
+
+
+def _ambiguous_log():
+    """The map is built at the origin; then the robot slides 1 m to −y while its
+    odometry says it stood still (σ 1 m), and sees L2 only — where L1 is predicted. NN
+    takes L1; a later sighting of L3 (and L1) tells which was right."""
+    tiny = np.diag([1e-8, 1e-8, 1e-10])
+    recs = [Odom(1.0, np.zeros(3), tiny), *_obs(1.0, (0, 0, 0), [0, 1, 2]),
+            Odom(2.0, np.zeros(3), np.diag([1.0, 1.0, 1e-8])),
+            *_obs(2.0, (0, -1, 0), [1])]
+    for t in (3.0, 4.0, 5.0):
+        recs += [Odom(t, np.zeros(3), tiny), *_obs(t, (0, -1, 0), [2, 0])]
+    return recs
+
+
+def _settings(**kw):
+    return SlamSettings(association="nn", sigma_range_m=0.05, sigma_bearing_rad=0.01, **kw)
+
+
+def test_single_filter_takes_the_wrong_landmark_and_the_bank_recovers():
+    recs = _ambiguous_log()
+    one = run_slam(recs, _settings())
+    bank = run_slam(recs, _settings(hypotheses=4))
+    # the single filter stayed at the origin (wrong match) and doubled landmarks
+    assert abs(one.poses[-1, 1]) < 0.3
+    assert one.map_ids.size > 3
+    # the bank's best hypothesis took L2 at t = 2 and is where the robot is
+    assert bank.poses[-1, 1] == pytest.approx(-1.0, abs=0.1)
+    assert bank.map_ids.size == 3
+    np.testing.assert_allclose(np.sort(bank.map_means, axis=0), np.sort(LMS, axis=0),
+                               atol=0.1)
+    # its whole history: the row at t = 2 is already the corrected pose
+    i2 = int(np.flatnonzero(bank.times == 2.0)[0])
+    assert bank.poses[i2, 1] == pytest.approx(-1.0, abs=0.1)
+    h = bank.summary["hypotheses"]
+    assert h["kept"] >= 1 and h["best_changes"] >= 1
+
+
+def _sim_records(seed=0):
+    from slamnav.simulation import simulate
+    sc = load_scenario("thesis-20", {"duration_s": 40.0})
+    return simulate(sc, seed=seed).log_records()
+
+
+def test_one_hypothesis_is_the_single_filter():
+    recs = list(_sim_records(1))
+    s = _settings()
+    assert s.hypotheses == 1
+    ref = EkfSlam(s)
+    n_odom = sum(isinstance(r, Odom) for r in recs)
+    t, p, c, _ = drive(ref, iter_steps(recs), n_odom + 1, start_stamp(recs))
+    run = run_slam(recs, s)
+    assert run.poses.tobytes() == p.tobytes() and run.times.tobytes() == t.tobytes()
+    assert run.pose_covs.tobytes() == c.tobytes()
+    ids, means, _ = ref.landmarks()
+    assert run.map_means.tobytes() == means.tobytes()
+    assert np.asarray(ref.nis).tobytes() == run.nis.tobytes()
+    assert "hypotheses" not in run.summary
+
+
+def test_forced_assignment_equal_to_its_own_is_the_same_update_and_copy_is_independent():
+    recs = _ambiguous_log()
+    s = _settings()
+    e = EkfSlam(s)
+    e.predict(recs[0])
+    e.update(1.0, np.array([[o.range, o.bearing] for o in recs[1:4]]))
+    e.predict(recs[4])
+    z = np.array([[o.range, o.bearing] for o in recs[5:6]])
+    f = e.copy()
+    d = e.update(2.0, z)
+    f2 = f.copy()
+    slot = f._slot_of[d[0].landmark_id]
+    f.update(2.0, z, assign=[slot])
+    assert e.state.tobytes() == f.state.tobytes() and e.cov.tobytes() == f.cov.tobytes()
+    # f2 was copied before f's update: untouched by it
+    assert f2.counts["scans"] == 1 and f2.cov[0, 0] > 10 * f.cov[0, 0]
+    f2.update(2.0, z, assign=[-1])
+    assert f2.n_landmarks == 4 and f.n_landmarks == 3
+
+
+def test_bank_is_deterministic_and_keeps_at_most_k():
+    recs = list(_sim_records(2))
+    # a loose margin and odometry noise the filter underrates: many branches
+    s = SlamSettings(association="nn", hypotheses=3, hypothesis_margin_d2=9.0)
+    a = run_slam(recs, s)
+    b = run_slam(recs, s)
+    assert a.poses.tobytes() == b.poses.tobytes()
+    assert a.map_means.tobytes() == b.map_means.tobytes()
+    assert a.summary["hypotheses"] == b.summary["hypotheses"]
+
+    e = EkfSlam(s)
+    bank = HypothesisBank(e)
+    sizes = []
+    for st in iter_steps(recs):
+        name = type(st).__name__
+        if name == "PredictStep":
+            bank.predict(st.odom)
+        elif name == "ScanStep":
+            bank.update(st.t, st.z)
+            sizes.append(len(bank.hyps))
+            scores = [h.score for h in bank.hyps]
+            assert scores == sorted(scores, reverse=True)
+    assert max(sizes) == 3 and all(1 <= n <= 3 for n in sizes)
+    assert bank.stats["alternatives"] > bank.stats["kept"] > 0
+    # the hypotheses are distinct filters
+    assert len({id(h.ekf) for h in bank.hyps}) == len(bank.hyps)
+    assert math.isfinite(bank.hyps[0].score)
