@@ -181,12 +181,12 @@ class SlamSettings(Settings):
     hypothesis_margin_d2 : float
         A decision branches when an alternative is this close in d²: another landmark
         inside the gate at most this much farther than the chosen one, or a match within
-        this much of the gate (child: a new landmark); dropped "ambiguous" observations
-        always branch into a new landmark.
+        this much of the gate (child: a new landmark).
     hypothesis_new_log_density : float
         Log density (per m·rad) scored for an observation explained as a new landmark
-        or as clutter: uniform over 0–10 m of range and all 2π of bearing,
-        −log(10 · 2π) ≈ −4.14 (a sensor-space volume, not fitted to any data).
+        or as clutter, against −½(d² + log det 2πS) for a match: a prior of one
+        observation in 100 of an unmapped landmark, uniform over 0–10 m of range and
+        all 2π of bearing, log(0.01 / (10 · 2π)) ≈ −8.74.
     """
 
     association: Literal["jcbb", "nn", "known"] = "jcbb"
@@ -215,7 +215,7 @@ class SlamSettings(Settings):
     kernels: Literal["auto", "numpy", "numba"] | None = None
     hypotheses: int = Field(1, ge=1, le=64)
     hypothesis_margin_d2: float = Field(4.0, gt=0)
-    hypothesis_new_log_density: float = -math.log(10.0 * 2.0 * math.pi)
+    hypothesis_new_log_density: float = math.log(0.01 / (10.0 * 2.0 * math.pi))
 
     @model_validator(mode="after")
     def _gates_ordered(self):

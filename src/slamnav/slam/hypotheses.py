@@ -8,15 +8,19 @@ a decision is a close call its alternatives become children:
 
 * another landmark inside the χ² gate at most ``hypothesis_margin_d2`` farther in d²
   than the chosen one (when no other observation of the scan took it);
-* a new landmark instead of a match within ``hypothesis_margin_d2`` of the gate;
-* a new landmark instead of dropping an "ambiguous" observation (between the gates).
+* a new landmark instead of a match within ``hypothesis_margin_d2`` of the gate.
+
+An observation dropped as "ambiguous" (between the two gates) does not branch into a
+new landmark: on MRCLAM Dataset 1 that branch filled the bank with duplicates of
+landmarks whose estimate had drifted (robots 2 and 3: 28 landmarks instead of 20 and
+17), which then explained the dropped sightings better than "clutter" does.
 
 Each child differs from its parent's own decision in one observation. A hypothesis'
 score is the cumulative log-likelihood of its decisions: −½(d² + log det 2πS) per
 matched observation (its individual innovation before the update) and
 ``hypothesis_new_log_density`` per observation explained as a new landmark or clutter
-(a uniform density over the sensor's measurement space, see
-:class:`~slamnav.config.slam.SlamSettings`). Children are scored before they are
+(a prior: one observation in 100 is of a landmark not yet mapped, spread uniformly
+over the sensor's measurement space; see :class:`~slamnav.config.slam.SlamSettings`). Children are scored before they are
 built, the best K of all (ties: parent rank, then child order) are kept, and only
 those are copied and updated. The run's estimate is the best hypothesis at the end,
 with its whole history: pose rows and map snapshots live in a tree of segments shared
@@ -147,7 +151,7 @@ class HypothesisBank:
         inside = (d2 < self.gate).sum(axis=1)
         dmin = d2.min(axis=1)
         return bool(((inside >= 2) | ((dmin > self.gate - self.margin)
-                                       & (dmin <= self.gate2))).any())
+                                       & (dmin < self.gate))).any())
 
     def update(self, t: float, z) -> None:
         """One scan: update every hypothesis, score and build the children, prune."""
@@ -185,7 +189,7 @@ class HypothesisBank:
                 alts = [int(b) for b in np.flatnonzero((d2[r] < self.gate)
                                                        & (d2[r] <= ref + self.margin))
                         if b != ai and b not in used]
-                if (ai >= 0 and d2[r, ai] > self.gate - self.margin) or ai == -2:
+                if (ai >= 0 and d2[r, ai] > self.gate - self.margin):
                     alts.append(-1)
                 for b in alts:
                     f = list(a)
