@@ -57,6 +57,12 @@ def test_single_filter_takes_the_wrong_landmark_and_the_bank_recovers():
     assert bank.poses[i2, 1] == pytest.approx(-1.0, abs=0.1)
     h = bank.summary["hypotheses"]
     assert h["kept"] >= 1 and h["best_changes"] >= 1
+    # map snapshots are the best hypothesis' too: at t = 2 it already has 3 landmarks
+    snap = run_slam(recs, _settings(hypotheses=4), snapshot_every=1).snapshots
+    assert [sn[0] for sn in snap] == [1.0, 2.0, 3.0, 4.0, 5.0, 5.0]
+    assert all(sn[1].size == 3 for sn in snap)
+    one_snap = run_slam(recs, _settings(), snapshot_every=1).snapshots
+    assert one_snap[-1][1].size > 3
 
 
 def _sim_records(seed=0):
