@@ -110,7 +110,6 @@ class HypothesisBank:
         self.margin = float(s.hypothesis_margin_d2)
         self.log_new = float(s.hypothesis_new_log_density)
         self.gate = s.gate_d2
-        self.gate2 = s.new_gate_d2
         self.hyps = [_Hyp(ekf, 0.0, _Segment(None))]
         self.stats = {"branch_scans": 0, "alternatives": 0, "kept": 0, "best_changes": 0}
 
@@ -120,6 +119,7 @@ class HypothesisBank:
         return self.hyps[0].ekf
 
     def predict(self, odom) -> None:
+        """Predict every hypothesis with one ODOM record."""
         for h in self.hyps:
             h.ekf.predict(odom)
 
@@ -130,6 +130,7 @@ class HypothesisBank:
             h.seg.rows.append((t, e.pose_view.copy(), e.pose_cov_view.copy()))
 
     def record_snapshot(self, t: float) -> None:
+        """Keep every hypothesis' map (ids, means, covariances) at ``t``."""
         for h in self.hyps:
             h.seg.snaps.append((t, *h.ekf.landmarks()))
 
