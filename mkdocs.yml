@@ -96,6 +96,7 @@ nav:
   - Algorithms and the thesis: algorithms.md
   - Datasets: datasets.md
   - Real data never tuned on (MRCLAM): real-data.md
+  - Hypothesis bank (unknown association): hypotheses.md
   - Examples (notebooks): examples.md
   - Results and benchmarks: benchmarks.md
   - Design notes: design.md
