@@ -32,7 +32,7 @@ import numpy as np
 from ..errors import LogFormatError
 from ..types import Landmark, Obs, Odom, Param, Record, Truth
 from .atomic import atomic_open
-from .files import MAX_ID, MAX_MAGNITUDE, open_binary
+from .files import MAX_ID, MAX_MAGNITUDE, bounded_lines, open_binary
 
 LOG_VERSION = 1
 HEADER = f"# slamnav-log {LOG_VERSION}"
@@ -41,10 +41,6 @@ KINDS = ("PARAM", "ODOM", "OBS", "TRUTH", "LANDMARK")
 #: leave the noise at its default)
 PARAM_NAMES = ("sigma_range", "sigma_bearing", "sensor_offset_x", "sensor_offset_y",
                "sensor_offset_th")
-#: Longest line read (bytes): a longer one is not an event log (and ``/dev/zero``
-#: would otherwise fill the memory)
-MAX_LINE_BYTES = 1 << 20
-
 _TRIU = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
 
 
@@ -320,18 +316,9 @@ def iter_log(path, skip_unknown: bool = False) -> Iterator[Record]:
 
 
 def _bounded_lines(fh, path: str) -> Iterator[bytes]:
-    """Lines of a binary file without their ends, each at most MAX_LINE_BYTES; a
+    """Lines of a binary file without their ends (:func:`.files.bounded_lines`); a
     final record line without its newline is refused as a likely truncation."""
-    # binary lines split on b"\n" only, so line numbers match what editors show
-    lineno = 0
-    while True:
-        raw = fh.readline(MAX_LINE_BYTES + 1)
-        if not raw:
-            return
-        lineno += 1
-        if len(raw) > MAX_LINE_BYTES:
-            raise LogFormatError(f"line longer than {MAX_LINE_BYTES} bytes (not an event "
-                                 f"log?)", path=path, line=lineno)
+    for lineno, raw in bounded_lines(fh, path, LogFormatError, "an event log"):
         if not raw.endswith(b"\n"):
             body = raw.split(b"#", 1)[0].strip()
             if body:

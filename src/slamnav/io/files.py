@@ -7,7 +7,8 @@ from pathlib import Path
 
 from ..errors import InputError
 
-__all__ = ["MAX_MAGNITUDE", "check_npz", "open_binary", "read_json_file", "read_text_file"]
+__all__ = ["MAX_LINE_BYTES", "MAX_MAGNITUDE", "bounded_lines", "check_npz", "open_binary",
+           "read_json_file", "read_text_file"]
 
 #: Largest |number| a reader accepts from a user's file (m, s, rad, m²). No map, clock
 #: (Unix time is ~1.8e9 s) or covariance needs more, and below it sums of squares stay
@@ -15,6 +16,27 @@ __all__ = ["MAX_MAGNITUDE", "check_npz", "open_binary", "read_json_file", "read_
 MAX_MAGNITUDE = 1e12
 #: Landmark ids are stored as int64
 MAX_ID = 2**63 - 1
+#: Longest line a line reader takes (bytes): a longer one is not a text record file
+#: (and ``/dev/zero`` would otherwise fill the memory)
+MAX_LINE_BYTES = 1 << 20
+
+
+def bounded_lines(fh, path, error: type[Exception] = InputError, what: str = "text file"):
+    """(line number, raw bytes) of a binary file, each line at most MAX_LINE_BYTES.
+
+    Lines split on b"\n" only, so the numbers match what editors show; a longer line is
+    refused at once as ``error`` naming the file and line ("not a ``what``?").
+    """
+    lineno = 0
+    while True:
+        raw = fh.readline(MAX_LINE_BYTES + 1)
+        if not raw:
+            return
+        lineno += 1
+        if len(raw) > MAX_LINE_BYTES:
+            raise error(f"line longer than {MAX_LINE_BYTES} bytes (not {what}?)",
+                        path=str(path), line=lineno)
+        yield lineno, raw
 
 
 def read_text_file(path, error: type[Exception] = InputError) -> str:

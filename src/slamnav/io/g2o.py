@@ -28,8 +28,7 @@ from ..errors import LogFormatError
 from ..geometry.se2 import compose
 from ..smoothing.backend import vector_to_tangent
 from .atomic import write_text
-from .eventlog import MAX_LINE_BYTES
-from .files import MAX_ID, MAX_MAGNITUDE, open_binary
+from .files import MAX_ID, MAX_LINE_BYTES, MAX_MAGNITUDE, bounded_lines, open_binary
 
 __all__ = ["write_g2o", "g2o_text", "read_g2o", "is_g2o", "polar_to_robot", "log_to_g2o"]
 
@@ -247,15 +246,7 @@ def _lines(path):
     file is refused at once instead of read whole); a last line without newline is fine
     (GTSAM's example files end so)."""
     with open_binary(path, LogFormatError, "g2o file") as fh:
-        n = 0
-        while True:
-            raw = fh.readline(MAX_LINE_BYTES + 1)
-            if not raw:
-                return
-            n += 1
-            if len(raw) > MAX_LINE_BYTES:
-                raise LogFormatError(f"line longer than {MAX_LINE_BYTES} bytes (not a g2o "
-                                     f"graph?)", path=str(path), line=n)
+        for n, raw in bounded_lines(fh, path, LogFormatError, "a g2o graph"):
             try:
                 yield raw.decode("utf-8")
             except UnicodeDecodeError:
