@@ -46,23 +46,25 @@ def test_calibrate_recovers_scales_unknown_to_the_file(sims, kw, kv, seed):
     assert c["turning_inliers"] > 100 and c["straight_inliers"] > 100
 
 
+def _obj(c, lag, tau):
+    return c["response_objective"][f"{lag:g},{tau:g}"]
+
+
 def test_calibrate_finds_the_command_lag(tmp_path):
     write_mrclam_like(tmp_path, np.random.default_rng(8), omega_scale=0.85, duration_s=300.0,
                       odom_lag_s=0.3)
     c = calibrate(*_sightings(tmp_path))
     # weakly determined here (the simulated controller's commands change smoothly)
     assert 0.15 <= c["lag_s"] <= 0.4, c
-    assert c["response_objective"]["0.0"] > c["response_objective"][str(c["lag_s"])]
+    assert _obj(c, 0, 0) > _obj(c, c["lag_s"], 0)
     assert abs(c["omega_scale"] / 0.85 - 1) < 0.04, c
-    # the loader's default models the delay as the drive's time constant, fitted and
-    # applied; a dead time instead when asked (then not both)
+    # the loader's default searches dead time and time constant together: their sum is
+    # the delay (they trade off along a ridge), applied; one fixed when asked
     cal = load_dataset("mrclam", tmp_path, robot=1).counts["calibration"]
-    assert cal["odom_lag_s"] == 0.0 and 0.15 <= cal["odom_tau_s"] <= 0.5, cal
+    assert 0.15 <= cal["odom_lag_s"] + cal["odom_tau_s"] <= 0.5, cal
     cal = load_dataset("mrclam", tmp_path, robot=1, odom_lag_s="auto",
                        odom_tau_s=0).counts["calibration"]
     assert cal["odom_lag_s"] == c["lag_s"] and cal["odom_tau_s"] == 0.0
-    with pytest.raises(InputError, match="not both"):
-        load_dataset("mrclam", tmp_path, robot=1, odom_lag_s="auto")
 
 
 @pytest.fixture(scope="module")
@@ -77,10 +79,19 @@ def drive_sim(tmp_path_factory):
 def test_calibrate_finds_the_drive_time_constant(drive_sim):
     c = calibrate(*_sightings(drive_sim), lag_s=0.0, tau_s="auto")
     assert 0.25 <= c["tau_s"] <= 0.55, c
-    assert c["response_objective"]["0.0"] > c["response_objective"][str(c["tau_s"])]
+    assert _obj(c, 0, 0) > _obj(c, 0, c["tau_s"])
     assert abs(c["omega_scale"] / 0.9 - 1) < 0.03, c
-    with pytest.raises(ValueError, match="not both"):
-        calibrate(*_sightings(drive_sim), lag_s="auto", tau_s="auto")
+    both = calibrate(*_sightings(drive_sim), lag_s="auto", tau_s="auto")
+    assert both["lag_s"] <= 0.15 and 0.25 <= both["tau_s"] <= 0.55, both
+
+
+def test_dead_time_and_time_constant_together_make_the_odometry_closer(tmp_path):
+    """A drive with both (0.35 s dead time, 0.1 s time constant): searching both gives
+    ODOM increments nearer the true motion than the time constant alone."""
+    write_mrclam_like(tmp_path, np.random.default_rng(40), omega_scale=1.0, duration_s=400.0,
+                      odom_lag_s=0.35, drive_tau_s=0.1)
+    both, tau_only = _odom_error(tmp_path), _odom_error(tmp_path, odom_lag_s=0)
+    assert both[1] < 0.8 * tau_only[1], (both, tau_only)
 
 
 def test_calibrate_turn_coefficient_is_found_roughly(drive_sim):
@@ -91,24 +102,27 @@ def test_calibrate_turn_coefficient_is_found_roughly(drive_sim):
     assert fixed["v_turn_coef"] == 0.5
 
 
+def _odom_error(folder, **o):
+    """Squared error of the loader's ODOM increments against the truth: (xy, θ)."""
+    from slamnav.geometry import interpolate_poses, wrap_angle
+    ds = load_dataset("mrclam", folder, robot=1, **o)
+    od = [r for r in ds.records if hasattr(r, "delta")]
+    t = np.array([ds.start_t] + [r.t for r in od])
+    T = interpolate_poses(ds.truth.t, np.column_stack([ds.truth.xy, ds.truth.th]), t)
+    d = np.diff(T[:, :2], axis=0)
+    c, s_ = np.cos(T[:-1, 2]), np.sin(T[:-1, 2])
+    true = np.column_stack([c * d[:, 0] + s_ * d[:, 1], -s_ * d[:, 0] + c * d[:, 1]])
+    D = np.array([r.delta for r in od])
+    e_xy = np.sum((D[:, :2] - true) ** 2)
+    e_th = np.sum(wrap_angle(D[:, 2] - np.diff(T[:, 2])) ** 2)
+    return e_xy, e_th
+
+
 def test_drive_model_makes_the_odometry_closer(drive_sim):
     """The loader's drive model (tau from the log, the turn coefficient) gives ODOM
     increments nearer the true motion than the bare commands do."""
-    from slamnav.geometry import interpolate_poses, wrap_angle
-
-    def err(**o):
-        ds = load_dataset("mrclam", drive_sim, robot=1, **o)
-        od = [r for r in ds.records if hasattr(r, "delta")]
-        t = np.array([ds.start_t] + [r.t for r in od])
-        T = interpolate_poses(ds.truth.t, np.column_stack([ds.truth.xy, ds.truth.th]), t)
-        d = np.diff(T[:, :2], axis=0)
-        c, s_ = np.cos(T[:-1, 2]), np.sin(T[:-1, 2])
-        true = np.column_stack([c * d[:, 0] + s_ * d[:, 1], -s_ * d[:, 0] + c * d[:, 1]])
-        D = np.array([r.delta for r in od])
-        e_xy = np.sum((D[:, :2] - true) ** 2)
-        e_th = np.sum(wrap_angle(D[:, 2] - np.diff(T[:, 2])) ** 2)
-        return e_xy, e_th
-    bare, model = err(odom_tau_s=0, v_turn_coef=0), err(v_turn_coef=1.2)
+    bare = _odom_error(drive_sim, odom_lag_s=0, odom_tau_s=0, v_turn_coef=0)
+    model = _odom_error(drive_sim, v_turn_coef=1.2)
     assert model[0] < 0.8 * bare[0] and model[1] < 0.8 * bare[1], (model, bare)
 
 
@@ -136,9 +150,9 @@ def test_loader_auto_default_records_the_calibration(sims):
     cal = ds.counts["calibration"]
     assert cal["v_scale"] == 1.0
     both = load_dataset("mrclam", d, robot=1, v_scale="auto").counts["calibration"]
-    assert both["estimated"] == ["v_scale", "omega_scale", "odom_tau_s"]
+    assert both["estimated"] == ["v_scale", "omega_scale", "odom_lag_s", "odom_tau_s"]
     assert both["v_scale"] != 1.0
-    assert cal["estimated"] == ["omega_scale", "odom_tau_s"]
+    assert cal["estimated"] == ["omega_scale", "odom_lag_s", "odom_tau_s"]
     assert cal["odom_tau_s"] <= 0.1          # the simulation has no delay
     assert cal["odom_lag_s"] == 0.0          # not applied unless asked
     assert abs(cal["omega_scale"] / 0.75 - 1) < 0.03

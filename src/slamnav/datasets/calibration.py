@@ -147,21 +147,24 @@ def calibrate(odo, sightings, *, lag_s="auto", tau_s=0.0, turn_coef=0.0, **optio
 
     The drive executes a command through a first-order response with time constant
     ``tau_s`` (it reaches a step to 63 % after ``tau_s``), ``lag_s`` after its time
-    stamp. One of the two may be ``"auto"``: it is found on a 0.1 s grid over
-    [0, ``max_lag_s``] (lag) or [0, ``max_tau_s``] (time constant), refined to 0.05 s,
-    as the value that minimises the objective over all pairs (on thinned pairs); the
-    scales are then fitted at it. On MRCLAM Datasets 1 and 2 a dead time of 0.3 s and
-    a time constant of 0.2-0.4 s explain the sightings about equally well (the
-    objective falls from 0 and rises again beyond); fitted at neither, the turn scale
-    comes out 0.03-0.10 low, because pairs at the start of a turn see less turn than
-    commanded.
+    stamp (a first-order-plus-dead-time model). Either or both may be ``"auto"``: found
+    on a 0.2 s grid over [0, ``max_lag_s``] (lag) × [0, ``max_tau_s``] (time constant),
+    refined around the best to 0.1 s and then 0.05 s, as the values that minimise the objective over all pairs (on
+    thinned pairs, with the turn scale re-fitted at each); the scales are then fitted
+    at them. On MRCLAM Datasets 1 and 2 a dead time of 0.3 s and a time constant of
+    0.2-0.4 s explain the sightings about equally well (the objective falls from 0 and
+    rises again beyond); fitted at neither, the turn scale comes out 0.03-0.10 low,
+    because pairs at the start of a turn see less turn than commanded. Searching both
+    matters where both are present (a simulated drive with a 0.38 s dead time and a
+    0.03 s time constant: the time constant alone, 0.35 s, leaves 2.1 m of error with
+    known ids).
 
     Parameters
     ----------
     odo, sightings, **options
         As :func:`fit_scales`.
     lag_s, tau_s : float or "auto"
-        Dead time and time constant, s (not both "auto").
+        Dead time and time constant, s.
     turn_coef : float or "auto"
         As :func:`fit_scales`.
 
@@ -169,52 +172,58 @@ def calibrate(odo, sightings, *, lag_s="auto", tau_s=0.0, turn_coef=0.0, **optio
     -------
     dict
         :func:`fit_scales`'s result plus ``lag_s`` and ``tau_s`` (s) and
-        ``response_objective`` (per value of the searched one tried).
+        ``response_objective`` (``"lag,tau"`` -> objective, per pair of values tried).
     """
     odo = np.asarray(odo, float)
-    if lag_s == "auto" and tau_s == "auto":
-        raise ValueError("estimate the dead time or the time constant, not both")
-    max_lag = float(options.pop("max_lag_s", CALIBRATION_DEFAULTS["max_lag_s"]))
-    max_tau = float(options.pop("max_tau_s", CALIBRATION_DEFAULTS["max_tau_s"]))
+    top = {"lag": float(options.pop("max_lag_s", CALIBRATION_DEFAULTS["max_lag_s"])),
+           "tau": float(options.pop("max_tau_s", CALIBRATION_DEFAULTS["max_tau_s"]))}
+    given = {"lag": lag_s, "tau": tau_s}
+    free = [k for k in ("lag", "tau") if given[k] == "auto"]
+    fixed = {k: (0.0 if given[k] == "auto" else float(given[k])) for k in given}
     tried = {}
-    which = "lag" if lag_s == "auto" else "tau" if tau_s == "auto" else None
-    fixed = {"lag": 0.0 if lag_s == "auto" else float(lag_s),
-             "tau": 0.0 if tau_s == "auto" else float(tau_s)}
-
-    def executed(p):
-        lag, tau = (p, fixed["tau"]) if which == "lag" else (fixed["lag"], p)
-        return response(odo, lag, tau)
-
-    if which:
-        cheap = dict(options, max_pairs=8000, fit_v=False)
+    if free:
+        cheap = dict(options, max_pairs=8000, fit_v=False, omega_search="bounded")
         # the turn scale over the full range once; each value then searches near it
-        kw0 = fit_scales(executed(0.2), sightings, **cheap)["omega_scale"]
+        kw0 = fit_scales(response(odo, 0.0, 0.2), sightings,
+                         **dict(cheap, omega_search="grid"))["omega_scale"]
         if kw0 is not None:
             lo = max(CALIBRATION_DEFAULTS["omega_min"], kw0 - 0.15)
             cheap.update(omega_min=lo, omega_max=kw0 + 0.15)
+        responses = {}
 
         def obj(p):
-            key = round(p, 3)
+            key = (round(p.get("lag", fixed["lag"]), 3), round(p.get("tau", fixed["tau"]), 3))
             if key not in tried:
-                tried[key] = fit_scales(executed(p), sightings, **cheap)["objective_all"]
+                if key[1] not in responses:     # a lag only shifts time: one filter per tau
+                    responses[key[1]] = response(odo, 0.0, key[1])
+                o = responses[key[1]].copy()
+                o[:, 0] += key[0]
+                tried[key] = fit_scales(o, sightings, **cheap)["objective_all"]
             return tried[key]
 
-        top = max_lag if which == "lag" else max_tau
-        grid = np.arange(0.0, top + 1e-9, 0.1)
-        best = float(grid[int(np.argmin([obj(g) for g in grid]))])
-        fine = [g for g in (best - 0.05, best, best + 0.05) if 0.0 <= g <= top]
-        fixed[which] = float(fine[int(np.argmin([obj(g) for g in fine]))])
+        def around(p, step):
+            pts = np.array(np.meshgrid(*[[p[k] - step, p[k], p[k] + step] for k in free],
+                                       indexing="ij")).reshape(len(free), -1).T
+            return [dict(zip(free, v)) for v in pts
+                    if all(-1e-9 <= x <= top[k] + 1e-9 for k, x in zip(free, v))]
+
+        axes = [np.arange(0.0, top[k] + 1e-9, 0.2) for k in free]
+        best = min((dict(zip(free, v)) for v in np.array(np.meshgrid(
+            *axes, indexing="ij")).reshape(len(free), -1).T), key=obj)
+        for step in (0.1, 0.05):
+            best = min(around(best, step), key=obj)
+        fixed.update({k: max(0.0, float(v)) for k, v in best.items()})
         if kw0 is not None:
             options = dict(options, omega_min=cheap["omega_min"], omega_max=cheap["omega_max"])
     out = fit_scales(response(odo, fixed["lag"], fixed["tau"]), sightings,
                      turn_coef=turn_coef, **options)
-    out["lag_s"] = round(fixed["lag"], 3)
-    out["tau_s"] = round(fixed["tau"], 3)
-    out["response_objective"] = {str(k): v for k, v in sorted(tried.items())}
+    out["lag_s"] = round(float(fixed["lag"]), 3)
+    out["tau_s"] = round(float(fixed["tau"]), 3)
+    out["response_objective"] = {f"{k[0]:g},{k[1]:g}": v for k, v in sorted(tried.items())}
     return out
 
 
-def fit_scales(odo, sightings, *, fit_v=True, turn_coef=0.0, **options):
+def fit_scales(odo, sightings, *, fit_v=True, turn_coef=0.0, omega_search="grid", **options):
     """Estimate ``omega_scale`` and ``v_scale`` from odometry commands and sightings.
 
     Parameters
@@ -228,6 +237,9 @@ def fit_scales(odo, sightings, *, fit_v=True, turn_coef=0.0, **options):
     turn_coef : float or "auto"
         The speed lost in turns (:func:`turn_speed_factor`); "auto" fits it on the
         pairs through turns, after the scales, on [0, ``turn_coef_max``].
+    omega_search : {"grid", "bounded"}
+        The turn scale by nested grids (robust to several minima), or by bounded Brent
+        search to 5e-4 (a few times cheaper; for a narrow range around a known value).
     **options
         Overrides of :data:`CALIBRATION_DEFAULTS`.
 
@@ -320,7 +332,12 @@ def fit_scales(odo, sightings, *, fit_v=True, turn_coef=0.0, **options):
                    straight_inliers=0, objective_all=float(c2))
         return out
     kv = kw = 1.0
-    if sets["w"].any():
+    if sets["w"].any() and omega_search == "bounded":
+        from scipy.optimize import minimize_scalar
+        kw = float(minimize_scalar(lambda w: cost(kv, w, "w"), method="bounded",
+                                   bounds=(o["omega_min"], o["omega_max"]),
+                                   options={"xatol": 5e-4}).x)
+    elif sets["w"].any():
         kw = search(lambda w: cost(kv, w, "w"), o["omega_min"], o["omega_max"],
                     (0.04, 0.008, 0.002, 0.001))
     if sets["v"].any() and fit_v:
@@ -381,7 +398,7 @@ def calibrate_log(path) -> dict:
     if len(odo) < 2 or not obs:
         raise InputError("need ODOM records and OBS records to calibrate", path=str(path))
     odo.append((t_prev, 0.0, 0.0))
-    return calibrate(np.array(odo), np.array(obs), lag_s=0.0, tau_s="auto")
+    return calibrate(np.array(odo), np.array(obs), lag_s="auto", tau_s="auto")
 
 
 def calibrate_mrclam(folder, robots=()) -> dict:
@@ -414,6 +431,6 @@ def calibrate_mrclam(folder, robots=()) -> dict:
         subj = np.array([b2s.get(int(b), -1) for b in mea[:, 1]], int)
         m = mea[np.isin(subj, lm_s)]
         # the loader's drive model: time constant from the log, the robots' turn loss
-        out[f"robot{r}"] = calibrate(odo, m[:, [0, 2, 3]], lag_s=0.0, tau_s="auto",
+        out[f"robot{r}"] = calibrate(odo, m[:, [0, 2, 3]], lag_s="auto", tau_s="auto",
                                      turn_coef=DEFAULTS["v_turn_coef"])
     return out

@@ -45,11 +45,11 @@ from .odometry import first_order_response, arc_increment, arc_increment_jac, fi
 #:   0.54/0.31/0.20/0.37 m, robots 1-4) — the map is in the camera's range units, and
 #:   the ranges are 1.5-4 % short of Vicon's.
 #:   A number instead of "auto" fixes a scale (``omega_scale=0.9`` was the old default).
-#: * ``odom_lag_s``: a command acts this long after its time stamp; "auto" = the lag
-#:   that best explains the sightings (0.2-0.3 s on Datasets 1 and 2), estimated with
-#:   the scales (see :func:`slamnav.datasets.calibration.calibrate`). Default 0: the
-#:   scales are fitted at the estimated lag, but applying it to the odometry made the
-#:   filter worse (Dataset 2 robot 1, known ids: RMS 0.38 -> 0.53 m).
+#: * ``odom_lag_s``, ``odom_tau_s``: the drive's dead time and first-order time constant
+#:   (a command acts ``odom_lag_s`` after its stamp and is reached to 63 % after
+#:   ``odom_tau_s``); "auto" = both estimated together with the scales, as the pair that
+#:   best explains the sightings (:func:`slamnav.datasets.calibration.calibrate`). On
+#:   Datasets 1 and 2 they trade off along a ridge (dead time 0-0.1 s, tau 0.15-0.35 s).
 #: * noise per 0.02 s sample, std = floor + frac·|command|: ``sigma_omega_frac`` 2.0 and
 #:   ``sigma_v_frac`` 0.5 cover the command error's time correlation (measured on
 #:   Dataset 1: heading NEES of 1/5/20 s increments median 0.45 at 1.5).
@@ -61,7 +61,7 @@ DEFAULTS = {
     "max_odom_interval_s": 0.5,
     "v_scale": 1.0,               # actual/commanded speed; "auto" = from the log
     "omega_scale": "auto",        # actual/commanded turn rate; "auto" = from the log
-    "odom_lag_s": 0.0,            # a command acts this much later; "auto" = from the log
+    "odom_lag_s": "auto",         # a command acts this much later; "auto" = from the log
     "odom_tau_s": "auto",         # the drive's time constant; "auto" = from the log
     "v_turn_coef": 1.14,          # speed lost in turns, v·(1 - c·|ω|), s/rad; "auto" = from the log
     "erratum_tol_m": 0.5,         # sightings this close (median) count as "on" a landmark
@@ -197,9 +197,6 @@ def resolve_scales(odo, sightings, opts) -> dict:
     if auto:
         from .calibration import calibrate
         lag, tau = opts["odom_lag_s"], opts["odom_tau_s"]
-        if lag == "auto" and tau == "auto":
-            raise InputError("estimate odom_lag_s or odom_tau_s from the log, not both "
-                             "(set one to a number)", key="odom_lag_s")
         # the scales are fitted with the drive response the odometry gets; with no
         # response model at all they are fitted at the best dead time anyway (not
         # applied): at none, the fit sees less turn than commanded at every turn's start
