@@ -23,7 +23,8 @@ def _parse_set(values):
 @click.option("--known-ids", is_flag=True,
               help="Use the dataset's landmark ids (association 'known'; mrclam, freiburg).")
 @click.option("--association", type=click.Choice(["known", "nn", "jcbb"]), default=None,
-              help="Data association (default: known with --known-ids, else nn).")
+              help="Data association (default: known with --known-ids, else the dataset's "
+                   "own: jcbb for mrclam, nn for the others).")
 @click.option("--sigma-range", type=float, default=None, help="Range noise std, m.")
 @click.option("--sigma-bearing", type=float, default=None, help="Bearing noise std, rad.")
 @click.option("--gate-prob", type=float, default=None, help="χ²(2) matching gate probability.")

@@ -32,11 +32,12 @@ def dataset_settings(ds: Dataset, overrides: dict[str, Any] | None = None, *,
                      known_ids: bool = False) -> SlamSettings:
     """Filter settings for ``ds``: its documented defaults, the start pose, then overrides.
 
-    The association defaults to ``"known"`` with ``known_ids`` and to ``"nn"`` otherwise.
+    The association is ``"known"`` with ``known_ids``, else the dataset's own default
+    (``slam_defaults["association"]``), else ``"nn"``.
     Overrides are ``SlamSettings`` keys (validated; a bad key raises ConfigError).
     """
     data: dict[str, Any] = dict(ds.slam_defaults)
-    data["association"] = "known" if known_ids else "nn"
+    data["association"] = "known" if known_ids else data.get("association", "nn")
     data["initial_pose"] = tuple(float(v) for v in ds.start_pose)
     for k, v in (overrides or {}).items():
         if v is None:

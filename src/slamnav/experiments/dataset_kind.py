@@ -299,7 +299,7 @@ def study_from_spec(data: Mapping, kind: str, path: str | None = None) -> Datase
     if "initial_pose" in slam_given:
         raise ConfigError("the start pose is the dataset's (use perturb.heading_error_deg "
                           "for a wrong start)", path=path, key="slam.initial_pose")
-    slam_data = _deep_merge({**dict(getattr(mod, "SLAM_DEFAULTS", {})), "association": "nn"},
+    slam_data = _deep_merge({"association": "nn", **dict(getattr(mod, "SLAM_DEFAULTS", {}))},
                             slam_given)
     slam = _nested(SlamSettings, slam_data, "slam", path)
     if slam.association == "known" and name in ("victoria-park", "car-park"):
