@@ -66,6 +66,7 @@ DEFAULTS = {
     "v_turn_coef": 1.14,          # speed lost in turns, v·(1 - c·|ω|), s/rad; "auto" = from the log
     "erratum_tol_m": 0.5,         # sightings this close (median) count as "on" a landmark
     "fix_erratum": 1.0,           # 0 = report only
+    "range_is_depth": 0.0,        # 1 = convert the logged depth to distance (depth_to_range)
 }
 
 #: Filter defaults (SlamSettings keys). Measured against Vicon in the data README:
@@ -111,6 +112,36 @@ def read_subjects(folder):
             raise InputError(f"barcode {int(b)} given twice", path=str(f_bar))
         b2s[int(b)] = int(s)
     return b2s, lm[:, 0].astype(int), lm[:, 1:3].copy()
+
+
+def depth_to_range(depth, bearing):
+    """Distance to a point seen at ``depth`` along the camera axis and ``bearing``.
+
+    MRCLAM's range comes from the barcode's apparent size in the image, i.e. the
+    DEPTH along the camera axis, z = r·cos(bearing), not the distance r. Against Vicon
+    the logged value misses the distance by about −r(1 − cos b) on all ten robots of
+    Datasets 1 and 2 (median +0.08..+0.18 m at |b| < 0.1, −0.16..−0.23 m at
+    |b| > 0.4); z / cos(b) has no bearing dependence left and a spread of 0.03–0.09 m
+    instead of 0.12–0.17 m. Loader option ``range_is_depth=1`` applies it. Not the
+    default: converted, the ranges show a constant per-robot offset (+0.09 m robots 1,
+    3, 5; +0.17–0.20 m robots 2, 4, the same on both days) that the bearing error used
+    to cancel on average; the log gives no estimate of it yet, and converted but not
+    offset the known-ids runs are worse on 6 of 10 robots (docs/real-data.md,
+    "Covariances on real data").
+
+    Parameters
+    ----------
+    depth : ndarray, shape (M,)
+        Depth along the optical axis, m (what MRCLAM logs as "range").
+    bearing : ndarray, shape (M,)
+        Bearing from the camera axis, rad, |bearing| < π/2.
+
+    Returns
+    -------
+    ndarray, shape (M,)
+        Euclidean range ``depth / cos(bearing)``, m.
+    """
+    return np.asarray(depth, float) / np.cos(np.asarray(bearing, float))
 
 
 def _read_robot(folder, n):
@@ -266,6 +297,15 @@ def load(path, *, robot: int = 1, known_ids: bool = False, **options) -> Dataset
     robot_subjects = set(s for s in b2s.values() if s not in lm_set)
 
     data = {n: _read_robot(folder, n) for n in robots}
+    if opts["range_is_depth"]:
+        for _, mea_n, _ in data.values():
+            # a depth at |bearing| >= 90° is no camera sighting: left for the check below
+            front = np.abs(mea_n[:, 3]) < np.pi / 2
+            mea_n[front, 2] = depth_to_range(mea_n[front, 2], mea_n[front, 3])
+        notes_depth = ["ranges: the logged depth along the camera axis converted to "
+                       "distance, depth / cos(bearing) (range_is_depth=1)"]
+    else:
+        notes_depth = []
     # erratum check over every robot's landmark sightings
     sightings: dict[int, list] = {}
     for n, (_, mea, gt) in data.items():
@@ -280,7 +320,7 @@ def load(path, *, robot: int = 1, known_ids: bool = False, **options) -> Dataset
             sightings.setdefault(int(s), []).append(pts[subj[sel] == s])
     sightings = {s: np.concatenate(v) for s, v in sightings.items()}
     swaps = detect_swaps(sightings, lm_s, lm_xy, opts["erratum_tol_m"])
-    notes = []
+    notes = list(notes_depth)
     lm_xy = lm_xy.copy()
     for a, b, before, after in swaps:
         verb = "swapped back" if opts["fix_erratum"] else "NOT fixed (fix_erratum=0)"
@@ -306,6 +346,10 @@ def load(path, *, robot: int = 1, known_ids: bool = False, **options) -> Dataset
     bad = ok & ~((mea[:, 2] > 0) & (np.abs(mea[:, 3]) <= np.pi))
     counts["dropped_invalid"] = int(np.sum(bad))
     ok &= ~bad
+    if opts["range_is_depth"]:
+        bad = ok & ~(np.abs(mea[:, 3]) < np.pi / 2)
+        counts["dropped_invalid"] += int(np.sum(bad))
+        ok &= ~bad
     outside = ok & ((mea[:, 0] <= t_start) | (mea[:, 0] > t_end))
     counts["dropped_outside_groundtruth"] = int(np.sum(outside))
     ok &= ~outside
