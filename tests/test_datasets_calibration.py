@@ -185,7 +185,7 @@ def test_calibrate_command(sims, tmp_path, capsys):
     assert main(["calibrate", "mrclam", str(sims[(1.12, 0.9)]), "--out", str(out)]) == 0
     text = capsys.readouterr().out
     assert "robot1: omega_scale" in text and "--loader omega_scale=" in text
-    assert "odom_tau_s" in text
+    assert "odom_tau_s" in text and "--loader odom_lag_s=" in text
     res = json.loads(out.read_text())["results"]["robot1"]
     assert abs(res["omega_scale"] / 1.12 - 1) < 0.03
 

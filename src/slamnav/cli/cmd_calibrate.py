@@ -18,7 +18,7 @@ from ._options import out_file
               help="Write the results here (JSON).")
 def command(what, path, robots, out):
     """Estimate the odometry scales (actual / commanded turn rate and speed) and the
-    drive's time constant from a log without ground truth or landmark ids: 'slamnav
+    drive's dead time and time constant from a log without ground truth or landmark ids: 'slamnav
     calibrate mrclam PATH [--robot N]' or 'slamnav calibrate LOG'. Prints them and
     writes them with --out."""
     from .. import api
@@ -26,15 +26,16 @@ def command(what, path, robots, out):
     results = api.calibrate(what, path, robots=robots, out=out)
     for name, c in results.items():
         click.echo(f"{name}: omega_scale {c['omega_scale']}, v_scale {c['v_scale']}, "
-                   f"odom_tau_s {c['tau_s']} "
+                   f"odom_lag_s {c['lag_s']}, odom_tau_s {c['tau_s']} "
                    f"({c.get('turning_inliers', 0)} sighting pairs through turns, "
                    f"{c.get('straight_inliers', 0)} on straight stretches)")
     if what == "mrclam" and len(results) == 1:
         c = next(iter(results.values()))
         if c["omega_scale"] is not None and c["v_scale"] is not None:
-            click.echo(f"  the loader estimates omega_scale and odom_tau_s like this on every "
-                       f"load; to fix them: --loader omega_scale={c['omega_scale']} --loader "
-                       f"odom_tau_s={c['tau_s']} (v_scale is fitted too; the default keeps "
+            click.echo(f"  the loader estimates omega_scale, odom_lag_s and odom_tau_s like this "
+                       f"on every load; to fix them: --loader omega_scale={c['omega_scale']} "
+                       f"--loader odom_lag_s={c['lag_s']} --loader odom_tau_s={c['tau_s']} "
+                       f"(v_scale is fitted too; the default keeps "
                        f"v_scale=1: docs/real-data.md)")
     if out:
         click.echo(f"wrote {out}")
