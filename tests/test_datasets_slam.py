@@ -45,3 +45,24 @@ def test_car_park_beacons_mapped():
     assert m["ate_rmse_m"] < m["dead_reckoning"]["ate_rmse_m"]
     assert m["final_position_error_m"] < m["dead_reckoning"]["final_position_error_m"]
     assert m["landmarks_matched"] >= 10
+
+
+def test_a_datasets_own_association_default_is_kept(tmp_path):
+    """MRCLAM's unknown-association defaults (JCBB, tentative tracks, 4 hypotheses) reach
+    the filter from the CLI's path and from dataset studies; --known-ids and an explicit
+    association still win."""
+    import numpy as np
+
+    from slamnav.datasets.mrclam_sim import write_mrclam_like
+    from slamnav.experiments.dataset_kind import resolve_mrclam_sim
+
+    write_mrclam_like(tmp_path, np.random.default_rng(3), duration_s=60.0)
+    ds = load_dataset("mrclam", tmp_path, robot=1)
+    s = dataset_settings(ds)
+    assert (s.association, s.gate_prob, s.tentative_after, s.hypotheses) == ("jcbb", 0.95, 3, 4)
+    assert dataset_settings(ds, known_ids=True).association == "known"
+    nn = dataset_settings(ds, {"association": "nn"})
+    assert nn.association == "nn" and nn.hypotheses == 4
+    study = resolve_mrclam_sim(None, {})
+    assert (study.slam.association, study.slam.hypotheses) == ("jcbb", 4)
+    assert resolve_mrclam_sim(None, {"slam.association": "nn"}).slam.association == "nn"
