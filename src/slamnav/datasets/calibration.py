@@ -26,6 +26,8 @@ against Vicon's 1.02-1.04). The result records how many pairs support each scale
 
 from __future__ import annotations
 
+from itertools import product
+
 import numpy as np
 
 from ..geometry import wrap_angle
@@ -149,15 +151,14 @@ def calibrate(odo, sightings, *, lag_s="auto", tau_s=0.0, turn_coef=0.0, **optio
     ``tau_s`` (it reaches a step to 63 % after ``tau_s``), ``lag_s`` after its time
     stamp (a first-order-plus-dead-time model). Either or both may be ``"auto"``: found
     on a 0.2 s grid over [0, ``max_lag_s``] (lag) × [0, ``max_tau_s``] (time constant),
-    refined around the best to 0.1 s and then 0.05 s, as the values that minimise the objective over all pairs (on
-    thinned pairs, with the turn scale re-fitted at each); the scales are then fitted
-    at them. On MRCLAM Datasets 1 and 2 a dead time of 0.3 s and a time constant of
-    0.2-0.4 s explain the sightings about equally well (the objective falls from 0 and
-    rises again beyond); fitted at neither, the turn scale comes out 0.03-0.10 low,
-    because pairs at the start of a turn see less turn than commanded. Searching both
-    matters where both are present (a simulated drive with a 0.38 s dead time and a
-    0.03 s time constant: the time constant alone, 0.35 s, leaves 2.1 m of error with
-    known ids).
+    refined around the best to 0.1 s and then 0.05 s, as the values that minimise the
+    objective over all pairs (on thinned pairs, with the turn scale re-fitted at each);
+    the scales are then fitted at them. On MRCLAM Datasets 1 and 2 the two trade off
+    along a ridge (a dead time of 0.3 s and a time constant of 0.2-0.4 s explain the
+    sightings about equally well); fitted at neither, the turn scale comes out
+    0.03-0.10 low, because pairs at the start of a turn see less turn than commanded.
+    Searching both matters where both are present: on 50 simulated recordings drawing
+    both, known-ids RMS median 0.35 m with the time constant alone, 0.13 m with both.
 
     Parameters
     ----------
@@ -201,17 +202,13 @@ def calibrate(odo, sightings, *, lag_s="auto", tau_s=0.0, turn_coef=0.0, **optio
                 tried[key] = fit_scales(o, sightings, **cheap)["objective_all"]
             return tried[key]
 
-        def around(p, step):
-            pts = np.array(np.meshgrid(*[[p[k] - step, p[k], p[k] + step] for k in free],
-                                       indexing="ij")).reshape(len(free), -1).T
-            return [dict(zip(free, v)) for v in pts
-                    if all(-1e-9 <= x <= top[k] + 1e-9 for k, x in zip(free, v))]
-
-        axes = [np.arange(0.0, top[k] + 1e-9, 0.2) for k in free]
-        best = min((dict(zip(free, v)) for v in np.array(np.meshgrid(
-            *axes, indexing="ij")).reshape(len(free), -1).T), key=obj)
+        # coarse grid over the free ones, then 3^d neighbourhoods at finer steps
+        coarse = product(*[np.arange(0.0, top[k] + 1e-9, 0.2) for k in free])
+        best = min((dict(zip(free, v)) for v in coarse), key=obj)
         for step in (0.1, 0.05):
-            best = min(around(best, step), key=obj)
+            near = product(*[(best[k] - step, best[k], best[k] + step) for k in free])
+            best = min((dict(zip(free, v)) for v in near
+                        if all(-1e-9 <= x <= top[k] + 1e-9 for k, x in zip(free, v))), key=obj)
         fixed.update({k: max(0.0, float(v)) for k, v in best.items()})
         if kw0 is not None:
             options = dict(options, omega_min=cheap["omega_min"], omega_max=cheap["omega_max"])

@@ -28,8 +28,8 @@ from ..types import Obs
 from .options import merge_options
 from .base import (Dataset, GroundTruth, check_increasing, merge_by_time, need_file,
                    need_folder, params_from, read_table)
-from .calibration import turn_speed_factor
-from .odometry import first_order_response, arc_increment, arc_increment_jac, fill_cuts, hold_grid, merge_steps
+from .calibration import response, turn_speed_factor
+from .odometry import arc_increment, arc_increment_jac, fill_cuts, hold_grid, merge_steps
 
 #: Odometry from the velocity COMMANDS (they are not measured).
 #: * ``omega_scale`` (actual/commanded turn rate): ``"auto"`` = estimated from this
@@ -373,14 +373,10 @@ def load(path, *, robot: int = 1, known_ids: bool = False, **options) -> Dataset
         est = ", ".join(f"{k} {cal[k]:g}" for k in cal["estimated"])
         notes.append(f"odometry model from the log (no ground truth): {est} "
                      f"({cal.get('turning_inliers', 0)} feature pairs through turns)")
-    if cal["odom_tau_s"] > 0:
-        odo = odo.copy()
-        odo[:, 1:] = first_order_response(odo[:, 0], odo[:, 1:], cal["odom_tau_s"])
-    if cal["odom_lag_s"] > 0:
-        # each command acts odom_lag_s after its stamp; nothing acts before the first
-        lagged = odo.copy()
-        lagged[:, 0] += cal["odom_lag_s"]
-        odo = np.vstack([[odo[0, 0], 0.0, 0.0], lagged])
+    executed = response(odo, cal["odom_lag_s"], cal["odom_tau_s"])
+    # with a dead time nothing acts before the first command does
+    odo = (np.vstack([[odo[0, 0], 0.0, 0.0], executed]) if cal["odom_lag_s"] > 0
+           else executed)
     cuts = fill_cuts(np.unique(m[:, 0]), t_start, t_end, opts["max_odom_interval_s"])
     grid, idx = hold_grid(odo[:, 0], cuts, t_start, t_end)
     dt = np.diff(grid)
