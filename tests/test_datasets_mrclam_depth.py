@@ -55,6 +55,9 @@ def test_range_is_depth_rejects_a_non_number(tmp_path):
     write_mrclam_like(tmp_path, np.random.default_rng(1), duration_s=20.0)
     with pytest.raises(InputError, match="range_is_depth"):
         load_dataset("mrclam", tmp_path, range_is_depth="yes", **FIXED)
+    for k in ("range_is_depth", "fix_erratum"):         # switches: 0 or 1
+        with pytest.raises(InputError, match="must be 0 or 1"):
+            load_dataset("mrclam", tmp_path, **{k: 2}, **FIXED)
 
 
 def _range_error_vs_bearing(ds):

@@ -290,6 +290,9 @@ def load(path, *, robot: int = 1, known_ids: bool = False, **options) -> Dataset
     for k, hi in (("odom_lag_s", 5.0), ("odom_tau_s", 5.0), ("v_turn_coef", 10.0)):
         if opts[k] != "auto" and not 0 <= opts[k] <= hi:
             raise InputError(f"must be in [0, {hi:g}] (got {opts[k]!r})", key=k)
+    for k in ("fix_erratum", "range_is_depth"):        # switches
+        if opts[k] not in (0, 1):
+            raise InputError(f"must be 0 or 1 (got {opts[k]!r})", key=k)
     folder = need_folder(path)
     robots = robots_in(folder)
     if not robots:
