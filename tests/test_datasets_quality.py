@@ -102,10 +102,11 @@ def test_mrclam_known_ids_well_below_dead_reckoning(robot):
 
 
 #: Unknown association with the loader's defaults (JCBB, tentative landmarks, a bank of
-#: 4 hypotheses; FEJ; the drive model), measured 2026-12-17: 3.64/4.64, 0.20/2.89,
-#: 0.16/3.99, 0.70/1.38, 0.92/3.45 m with 26/18/17/19/15 landmarks. Robot 1 loses the
-#: map after a blind turn the model gets 20° wrong (docs/real-data.md): the issue's
-#: target (≤ 1.0 m, ≤ 30 landmarks) is not met there — strict xfail, so a fix shows.
+#: 8 hypotheses with near-copies merged; FEJ; the drive model), measured 2026-12-17
+#: evening: 3.82/4.64, 0.21/2.89, 0.16/3.99, 0.30/1.38, 0.90/3.45 m with
+#: 34/19/18/18/16 landmarks. Robot 1 loses the map after a blind turn the model gets 20°
+#: wrong (docs/real-data.md): the issue's target (≤ 1.0 m, ≤ 30 landmarks) is not met
+#: there — strict xfail, so a fix shows.
 #: Landmarks 6 and 7 stand 0.73 m apart: some decisions are close calls.
 @pytest.mark.slow
 @pytest.mark.parametrize("robot", [
@@ -117,6 +118,22 @@ def test_mrclam_unknown_ids_meet_the_target(robot):
     assert m["association"] == "jcbb"
     assert m["ate_rmse_m"] < 0.7 * m["dead_reckoning"]["ate_rmse_m"]
     assert m["ate_rmse_m"] <= 1.0 and m["landmarks_mapped"] <= 30, m
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("robot", [1, 2, 3, 4, 5])
+def test_mrclam_dataset2_unknown_ids_meet_the_target(robot):
+    """Issue 13 target on Dataset 2, which chose none of the association defaults but
+    the bank's size (4 or 8 was decided on all three validation sets): ≤ 1.0 m and
+    ≤ 30 landmarks for the 15 tubes on every robot (measured 2026-12-17 evening
+    0.34/0.34/0.29/0.48/0.35 m with 22/22/17/26/19 landmarks; before near-copies
+    were merged, with 4 hypotheses, robot 4 missed at 1.34 m with 32)."""
+    ds = load_dataset("mrclam", need("mrclam_dataset2"), robot=robot)
+    res = run_dataset(ds, dataset_settings(ds))
+    m = res.metrics
+    assert m["association"] == "jcbb" and res.settings.hypotheses == 8
+    assert m["ate_rmse_m"] <= 1.0 and m["landmarks_mapped"] <= 30, m
+    assert res.run.summary["hypotheses"]["merged"] > 0
 
 
 @pytest.mark.slow

@@ -48,7 +48,7 @@ def test_car_park_beacons_mapped():
 
 
 def test_a_datasets_own_association_default_is_kept(tmp_path):
-    """MRCLAM's unknown-association defaults (JCBB, tentative tracks, 4 hypotheses) reach
+    """MRCLAM's unknown-association defaults (JCBB, tentative tracks, 8 hypotheses) reach
     the filter from the CLI's path and from dataset studies; --known-ids and an explicit
     association still win."""
     import numpy as np
@@ -59,10 +59,10 @@ def test_a_datasets_own_association_default_is_kept(tmp_path):
     write_mrclam_like(tmp_path, np.random.default_rng(3), duration_s=60.0)
     ds = load_dataset("mrclam", tmp_path, robot=1)
     s = dataset_settings(ds)
-    assert (s.association, s.gate_prob, s.tentative_after, s.hypotheses) == ("jcbb", 0.95, 3, 4)
+    assert (s.association, s.gate_prob, s.tentative_after, s.hypotheses) == ("jcbb", 0.95, 3, 8)
     assert dataset_settings(ds, known_ids=True).association == "known"
     nn = dataset_settings(ds, {"association": "nn"})
-    assert nn.association == "nn" and nn.hypotheses == 4
+    assert nn.association == "nn" and nn.hypotheses == 8
     study = resolve_mrclam_sim(None, {})
-    assert (study.slam.association, study.slam.hypotheses) == ("jcbb", 4)
+    assert (study.slam.association, study.slam.hypotheses) == ("jcbb", 8)
     assert resolve_mrclam_sim(None, {"slam.association": "nn"}).slam.association == "nn"

@@ -134,3 +134,47 @@ def test_bank_is_deterministic_and_keeps_at_most_k():
     # the hypotheses are distinct filters
     assert len({id(h.ekf) for h in bank.hyps}) == len(bank.hyps)
     assert math.isfinite(bank.hyps[0].score)
+
+
+def _two_scan_filter(**kw):
+    recs = _ambiguous_log()
+    e = EkfSlam(_settings(**kw))
+    e.predict(recs[0])
+    e.update(1.0, np.array([[o.range, o.bearing] for o in recs[1:4]]))
+    e.predict(recs[4])
+    return e
+
+
+def test_near_copies_are_merged_and_real_alternatives_kept():
+    from slamnav.slam.hypotheses import _Hyp, _Segment, _same_estimate
+    e = _two_scan_filter(hypotheses=4)
+    assert _same_estimate(e, e.copy(), 1.0)
+    # a landmark moved by 2σ (d² 4): a different estimate; by 0.5σ: the same at d² ≤ 1
+    _, _, covs = e.landmarks()
+    for k, same in ((2.0, False), (0.5, True)):
+        f = e.copy()
+        f._x[3] += k * math.sqrt(covs[0, 0, 0])
+        assert _same_estimate(e, f, 1.0) is same
+    # the pose moved by 2σ in heading; one landmark more
+    f = e.copy()
+    f._x[2] += 2.0 * math.sqrt(e.pose_cov[2, 2])
+    assert not _same_estimate(e, f, 1.0)
+    g = e.copy()
+    g.update(2.0, np.array([[3.0, 0.2]]), assign=[-1])
+    assert not _same_estimate(e, g, 1.0) and not _same_estimate(g, e, 1.0)
+
+    bank = HypothesisBank(e)
+    bank.hyps += [_Hyp(e.copy(), -1.0, _Segment(None)), _Hyp(f, -2.0, _Segment(None)),
+                  _Hyp(e.copy(), -3.0, _Segment(None))]
+    bank._merge()
+    assert [h.score for h in bank.hyps] == [0.0, -2.0]      # the best and the real one
+    assert bank.stats["merged"] == 2
+
+
+def test_merging_off_keeps_near_copies():
+    s = SlamSettings(association="nn", hypotheses=3, hypothesis_margin_d2=9.0)
+    recs = list(_sim_records(2))
+    on = run_slam(recs, s)
+    off = run_slam(recs, s.model_copy(update={"hypothesis_merge_d2": 0.0}))
+    assert off.summary["hypotheses"]["merged"] == 0
+    assert on.summary["hypotheses"]["merged"] > 0

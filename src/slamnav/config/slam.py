@@ -187,6 +187,10 @@ class SlamSettings(Settings):
         or as clutter, against −½(d² + log det 2πS) for a match: a prior of one
         observation in 100 of an unmapped landmark, uniform over 0–10 m of range and
         all 2π of bearing, log(0.01 / (10 · 2π)) ≈ −8.74.
+    hypothesis_merge_d2 : float
+        After each scan, a hypothesis with the same landmarks as a better one and its
+        pose and every landmark within this Mahalanobis d² of the better one's (in
+        that one's marginals) is dropped as a near-copy; 0 = never.
     """
 
     association: Literal["jcbb", "nn", "known"] = "jcbb"
@@ -216,6 +220,7 @@ class SlamSettings(Settings):
     hypotheses: int = Field(1, ge=1, le=64)
     hypothesis_margin_d2: float = Field(4.0, gt=0)
     hypothesis_new_log_density: float = math.log(0.01 / (10.0 * 2.0 * math.pi))
+    hypothesis_merge_d2: float = Field(1.0, ge=0)
 
     @model_validator(mode="after")
     def _gates_ordered(self):

@@ -79,16 +79,17 @@ DEFAULTS = {
 #: options that may be "auto" (estimated from the log)
 AUTO_KEYS = ("v_scale", "omega_scale", "odom_lag_s", "odom_tau_s", "v_turn_coef")
 #: Unknown association (the defaults without --known-ids): JCBB at a 95 % gate,
-#: tentative landmarks confirmed on their 3rd sighting, a bank of 4 hypotheses. Why
-#: each: the camera's ranges have gross errors (each would start a landmark: 41 for
-#: 15 tubes, median over 50 simulated recordings, with plain nearest neighbour), it
-#: sees one to three tubes at a time after blind stretches of tens of seconds (one
-#: wrong match then bends the map; the bank keeps the runner-up alive). Measured
-#: against nearest neighbour on Datasets 1 and 2, their perturbed copies and 50
-#: simulated recordings (docs/real-data.md): as good or better on each set.
+#: tentative landmarks confirmed on their 3rd sighting, a bank of 8 hypotheses (near-
+#: copies merged). Why each: the camera's ranges have gross errors (each would start a
+#: landmark: 41 for 15 tubes, median over 50 simulated recordings, with plain nearest
+#: neighbour), it sees one to three tubes at a time after blind stretches of tens of
+#: seconds (one wrong match then bends the map; the bank keeps the runner-up alive).
+#: Measured against nearest neighbour and against 4 hypotheses on Datasets 1 and 2,
+#: their perturbed copies and 50 simulated recordings (docs/real-data.md): as good or
+#: better on each set.
 SLAM_DEFAULTS = {"sigma_range_m": 0.15, "sigma_bearing_rad": 0.035, "fej": True,
                  "association": "jcbb", "gate_prob": 0.95, "tentative_after": 3,
-                 "hypotheses": 4}
+                 "hypotheses": 8}
 
 
 def robots_in(folder) -> list[int]:

@@ -20,9 +20,20 @@ score is the cumulative log-likelihood of its decisions: −½(d² + log det 2π
 matched observation (its individual innovation before the update) and
 ``hypothesis_new_log_density`` per observation explained as a new landmark or clutter
 (a prior: one observation in 100 is of a landmark not yet mapped, spread uniformly
-over the sensor's measurement space; see :class:`~slamnav.config.slam.SlamSettings`). Children are scored before they are
-built, the best K of all (ties: parent rank, then child order) are kept, and only
-those are copied and updated. The run's estimate is the best hypothesis at the end,
+over the sensor's measurement space; see :class:`~slamnav.config.slam.SlamSettings`).
+Children are scored before they are built, the best K of all (ties: parent rank, then
+child order) are kept, and only those are copied and updated.
+
+After each scan a hypothesis that holds the same landmarks as a better one, with its
+pose and every landmark within ``hypothesis_merge_d2`` (Mahalanobis d², in the better
+one's marginals), is dropped: the two differ in a decision that no longer matters
+(an observation matched in one and dropped in the other), and without merging such
+near-copies fill the bank and the alternative that matters is pruned (MRCLAM-like
+simulation, seed 13: four hypotheses within 5 cm of each other when a sighting of an
+unmapped tube was matched to a mapped one; its "new landmark" child ranked fifth and
+was pruned). The better score is kept.
+
+The run's estimate is the best hypothesis at the end,
 with its whole history: pose rows and map snapshots live in a tree of segments shared
 by the hypotheses that descend from a common parent (no copying of the past).
 
@@ -38,6 +49,7 @@ from typing import Iterable
 
 import numpy as np
 
+from ..geometry import wrap_angle
 from .ekf import EkfSlam
 
 __all__ = ["HypothesisBank", "drive_bank"]
@@ -72,6 +84,28 @@ class _Hyp:
         self.ekf, self.score, self.seg = ekf, score, seg
 
 
+def _same_estimate(a: EkfSlam, b: EkfSlam, d2_max: float) -> bool:
+    """Do ``a`` and ``b`` hold the same landmarks, with ``b``'s pose and every landmark
+    within Mahalanobis d² ``d2_max`` of ``a``'s (in ``a``'s marginals)?"""
+    n = a._n
+    if b._n != n or not np.array_equal(a._ids[:n], b._ids[:n]):
+        return False
+    dx = b._x[:3 + 2 * n] - a._x[:3 + 2 * n]
+    dx[2] = wrap_angle(dx[2])
+    P = a._P
+    if dx[:3] @ np.linalg.solve(P[:3, :3], dx[:3]) > d2_max:
+        return False
+    if n == 0:
+        return True
+    i = 3 + 2 * np.arange(n)
+    # 2×2 marginals in closed form (P holds its upper triangle: see ekf's notes)
+    sxx, sxy, syy = P[i, i], P[i, i + 1], P[i + 1, i + 1]
+    ex, ey = dx[3::2], dx[4::2]
+    det = sxx * syy - sxy * sxy
+    d2 = (syy * ex * ex - 2 * sxy * ex * ey + sxx * ey * ey) / det
+    return bool(np.all(d2 <= d2_max))
+
+
 def _slot_assignment(decisions, slot_of):
     """Per observation: landmark slot matched (≥ 0), −1 new/tentative, −2 otherwise."""
     out = []
@@ -101,7 +135,7 @@ class HypothesisBank:
         ``branch_scans`` (scans with at least one alternative scored),
         ``alternatives`` (scored), ``kept`` (alternatives that survived pruning),
         ``best_changes`` (scans after which the best hypothesis is not the previous
-        best continued by its own decisions).
+        best continued by its own decisions), ``merged`` (near-copies dropped).
     """
 
     def __init__(self, ekf: EkfSlam):
@@ -109,9 +143,11 @@ class HypothesisBank:
         self.k = int(s.hypotheses)
         self.margin = float(s.hypothesis_margin_d2)
         self.log_new = float(s.hypothesis_new_log_density)
+        self.merge_d2 = float(s.hypothesis_merge_d2)
         self.gate = s.gate_d2
         self.hyps = [_Hyp(ekf, 0.0, _Segment(None))]
-        self.stats = {"branch_scans": 0, "alternatives": 0, "kept": 0, "best_changes": 0}
+        self.stats = {"branch_scans": 0, "alternatives": 0, "kept": 0, "best_changes": 0,
+                      "merged": 0}
 
     @property
     def best(self) -> EkfSlam:
@@ -207,7 +243,19 @@ class HypothesisBank:
             self.hyps.sort(key=lambda h: -h.score)      # stable: rank breaks ties
         else:
             self._prune(cands, pres, t, z)
+        if self.merge_d2 > 0 and len(self.hyps) > 1:
+            self._merge()
         self.stats["best_changes"] += self.hyps[0].ekf is not prev_best
+
+    def _merge(self) -> None:
+        """Drop each hypothesis that is a near-copy of a better one (see the module doc)."""
+        kept: list = []
+        for h in self.hyps:
+            h.ekf._flush()
+            if not any(_same_estimate(g.ekf, h.ekf, self.merge_d2) for g in kept):
+                kept.append(h)
+        self.stats["merged"] += len(self.hyps) - len(kept)
+        self.hyps = kept
 
     def _prune(self, cands, pres, t, z):
         """Keep the best K candidates; copy and update only the alternatives kept."""
