@@ -351,3 +351,10 @@ def test_same_run_in_two_folders_gives_the_same_page(tmp_path):
         (d / "summary.json").unlink()
         (d / "simulation.json").write_text(json.dumps({"scenario": "small-loop", "seed": 2}))
     assert write_viewer(a).read_bytes() == write_viewer(b).read_bytes()
+
+
+def test_millimetres_of_nonsense_values_are_none_not_wrapped_integers():
+    from slamnav.viz.viewer import _mm
+    assert _mm([1.0, 0.0124, 2.5]) == [1000, 12, 2500]
+    # 1e17 m is 1e20 mm: past int64, it must not wrap; inf and NaN are None too
+    assert _mm([1e17, float("inf"), float("nan"), 3.0]) == [None, None, None, 3000]

@@ -252,12 +252,15 @@ def _robot_track(d: Path, run: RunData) -> None:
 # ------------------------------------------------------------------ payload
 
 def _mm(a, per_unit: float = 1000.0) -> list:
-    """Metres → integer millimetres (or 1/per_unit steps; non-finite → None)."""
+    """Metres → integer millimetres (or 1/per_unit steps; non-finite, or too large for
+    a browser's exact integers (|v| > 2⁵³ steps) → None)."""
     a = np.asarray(a, float)
-    out = np.round(a * per_unit)
-    if np.all(np.isfinite(out)):
+    with np.errstate(over="ignore", invalid="ignore"):
+        out = np.round(a * per_unit)
+    ok = np.abs(out) <= 2.0 ** 53          # False for inf and NaN as well
+    if np.all(ok):
         return out.astype(np.int64).tolist()
-    return [None if not math.isfinite(v) else int(v) for v in out.tolist()]
+    return [int(v) if k else None for v, k in zip(out.tolist(), ok.tolist())]
 
 
 def _quantise_grid(z: np.ndarray, *, log: bool = False, clip_pct: float = 98.0):
