@@ -170,3 +170,17 @@ def test_mrclam_scale_must_be_positive(key):
     from slamnav.errors import InputError
     with pytest.raises(InputError, match=key):
         load_dataset("mrclam", need("mrclam_dataset1"), robot=1, **{key: 0.0})
+
+
+@pytest.mark.slow
+def test_mrclam_isam2_unknown_ids_survive_an_indeterminate_cholesky():
+    """Dataset 2 robot 5, isam2, unknown ids (the bank's decisions): GTSAM's Cholesky
+    meets an indeterminate system near x4080 and used to end the run in a traceback;
+    the smoother now starts again with QR (measured 0.35 m, 19 landmarks)."""
+    pytest.importorskip("gtsam", reason="the gtsam extra is not installed")
+    ds = load_dataset("mrclam", need("mrclam_dataset2"), robot=5)
+    res = run_dataset(ds, dataset_settings(ds, {"backend": "isam2"}))
+    c = res.run.summary["counts"]
+    assert c["factorization"].startswith("qr: cholesky met an indeterminate system")
+    assert c["hypotheses"]["kept"] > 0          # the front-end was the bank
+    assert res.metrics["ate_rmse_m"] <= 1.0 and res.metrics["landmarks_mapped"] <= 30

@@ -377,3 +377,54 @@ def test_dataset_settings_merge_nested_overrides():
                          slam_defaults={"smoother": {"update_every": 5}})
     s = dataset_settings(ds, {"smoother": {"kernel": "cauchy"}, "backend": "isam2"})
     assert s.smoother.update_every == 5 and s.smoother.kernel == "cauchy"
+
+
+def test_smoother_front_end_takes_the_banks_final_decisions():
+    """hypotheses > 1: the factors' landmarks are the decisions of the hypothesis best
+    at the end (the log of tests/test_slam_hypotheses.py: the single filter matches L2's
+    sighting to L1 and stays at the origin; the bank's best took L2)."""
+    from test_slam_hypotheses import _ambiguous_log, _settings
+    from slamnav.smoothing import run_backend
+    recs = _ambiguous_log()
+    for backend in ("batch", "isam2"):
+        one = run_backend(recs, _settings(backend=backend))
+        bank = run_backend(recs, _settings(backend=backend, hypotheses=4))
+        assert abs(one.poses[-1, 1]) < 0.3, backend
+        assert bank.poses[-1, 1] == pytest.approx(-1.0, abs=0.1), backend
+        assert bank.map_ids.size == 3
+        assert bank.summary["counts"]["hypotheses"]["kept"] >= 1
+        assert "hypotheses" not in one.summary["counts"]
+
+
+def test_isam2_starts_again_with_qr_when_cholesky_meets_an_indeterminate_system(monkeypatch):
+    """MRCLAM Dataset 2 robot 5 with unknown ids stopped with GTSAM's
+    IndeterminateSystemException (near x4080) under Cholesky; QR solves it. The guard:
+    the pass is run again with QR, and counts say so; other errors still raise."""
+    from slamnav.smoothing import backend as B
+    from slamnav.smoothing import run_smoother
+    sc, sim = _sim(seed=5, duration=10.0, **{"slam.association": "known",
+                                             "slam.backend": "isam2"})
+    recs = sim.log_records(with_ids=True)
+    ref = run_smoother(recs, sc.slam)
+    assert ref.summary["counts"]["factorization"] == "cholesky"
+    orig = B.Isam2Smoother.update
+
+    def flaky(self):
+        if self.s.smoother.factorization == "cholesky" and self.n_updates == 7:
+            raise RuntimeError("\nIndeterminate linear system detected while working near "
+                               "variable\n8646911284551356400 (Symbol: x7).\n")
+        return orig(self)
+
+    monkeypatch.setattr(B.Isam2Smoother, "update", flaky)
+    run = run_smoother(recs, sc.slam)
+    assert run.summary["counts"]["factorization"] == (
+        "qr: cholesky met an indeterminate system near x7")
+    assert run.summary["settings"]["smoother"]["factorization"] == "qr"
+    assert np.allclose(run.poses, ref.poses, atol=1e-6)
+
+    def broken(self):
+        raise RuntimeError("something else")
+
+    monkeypatch.setattr(B.Isam2Smoother, "update", broken)
+    with pytest.raises(RuntimeError, match="something else"):
+        run_smoother(recs, sc.slam)

@@ -80,6 +80,13 @@ class SmootherSettings(Settings):
         iSAM2 estimate (which stops within its relinearisation threshold of the
         optimum; stopped like the batch, by ``max_iterations`` and ``rel_tol``), and
         the marginals from that; the estimate during the run is iSAM2's.
+    factorization : {"cholesky", "qr"}
+        isam2: how each update is solved. Cholesky (GTSAM's default) is faster; QR
+        copes with systems too poorly conditioned for it (MRCLAM odometry of pure
+        rotations has lateral variances of 1e-8 m²). When Cholesky meets an
+        "indeterminate" system, the smoother starts again with QR and says so in
+        ``counts.factorization``, instead of failing (Victoria Park: 25.9 s with
+        Cholesky, 35.0 s with QR, the same estimate).
     init : {"ekf", "dead-reckoning"}
         batch: initial values from the EKF's estimates or from composed odometry and
         each landmark's first sighting.
@@ -100,6 +107,7 @@ class SmootherSettings(Settings):
     reanchor_every: int = Field(10, ge=1)
     final_iterations: int = Field(2, ge=0)
     polish: bool = True
+    factorization: Literal["cholesky", "qr"] = "cholesky"
     init: Literal["ekf", "dead-reckoning"] = "ekf"
     max_iterations: int = Field(100, ge=1)
     rel_tol: float = Field(1e-9, gt=0)
@@ -177,7 +185,9 @@ class SlamSettings(Settings):
     hypotheses : int
         Unknown association: a bank of this many EKF hypotheses
         (:mod:`slamnav.slam.hypotheses`, track-splitting with pruning); 1 = off, the
-        single filter. Ignored with ``association="known"`` and by the smoothers.
+        single filter. Ignored with ``association="known"``; the smoothers' EKF
+        front-end (``smoother.association="frontend"``) runs the bank and takes the
+        decisions of the hypothesis best at the end.
     hypothesis_margin_d2 : float
         A decision branches when an alternative is this close in d²: another landmark
         inside the gate at most this much farther than the chosen one, or a match within

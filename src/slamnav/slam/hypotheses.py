@@ -58,23 +58,34 @@ _LOG_2PI = math.log(2.0 * math.pi)
 
 
 class _Segment:
-    """Pose rows and snapshots since a branch; ``parent`` holds the earlier ones."""
-    __slots__ = ("parent", "rows", "snaps")
+    """Pose rows, snapshots and (when kept) per-scan decisions since a branch;
+    ``parent`` holds the earlier ones."""
+    __slots__ = ("parent", "rows", "snaps", "scans")
 
     def __init__(self, parent):
         self.parent = parent
         self.rows: list = []
         self.snaps: list = []
+        self.scans: list = []
 
-    def history(self):
-        """All rows and snapshots from the root to here, in time order."""
+    def _chain(self):
         segs = []
         s = self
         while s is not None:
             segs.append(s)
             s = s.parent
         segs.reverse()
+        return segs
+
+    def history(self):
+        """All rows and snapshots from the root to here, in time order."""
+        segs = self._chain()
         return ([r for g in segs for r in g.rows], [x for g in segs for x in g.snaps])
+
+    def scan_history(self):
+        """Per scan from the root to here: (landmark id per observation, −1 for none;
+        the pose after the update)."""
+        return [x for g in self._chain() for x in g.scans]
 
 
 class _Hyp:
@@ -104,6 +115,15 @@ def _same_estimate(a: EkfSlam, b: EkfSlam, d2_max: float) -> bool:
     det = sxx * syy - sxy * sxy
     d2 = (syy * ex * ex - 2 * sxy * ex * ey + sxx * ey * ey) / det
     return bool(np.all(d2 <= d2_max))
+
+
+def _landmark_ids(decisions, k):
+    """Landmark id per observation (matched or new), −1 otherwise, shape (k,)."""
+    out = np.full(k, -1, dtype=np.int64)
+    for d in decisions:
+        if d.kind in ("matched", "new") and d.landmark_id is not None:
+            out[d.index] = int(d.landmark_id)
+    return out
 
 
 def _slot_assignment(decisions, slot_of):
@@ -138,8 +158,9 @@ class HypothesisBank:
         best continued by its own decisions), ``merged`` (near-copies dropped).
     """
 
-    def __init__(self, ekf: EkfSlam):
+    def __init__(self, ekf: EkfSlam, *, keep_scans: bool = False):
         s = ekf.settings
+        self.keep_scans = bool(keep_scans)
         self.k = int(s.hypotheses)
         self.margin = float(s.hypothesis_margin_d2)
         self.log_new = float(s.hypothesis_new_log_density)
@@ -197,6 +218,7 @@ class HypothesisBank:
         prev_best = self.hyps[0].ekf
         cands = []       # (−score, parent rank, child order, parent, assign or None)
         pres = {}
+        own: dict = {}
         branched = False
         for rank, h in enumerate(self.hyps):
             e = h.ekf
@@ -207,6 +229,8 @@ class HypothesisBank:
             slot_of = dict(e._slot_of)
             dec = e.update(t, z)
             a = _slot_assignment(dec, slot_of)
+            if self.keep_scans:
+                own[rank] = (_landmark_ids(dec, len(z)), e.pose_view.copy())
 
             def term(r, slot):
                 if slot >= 0:
@@ -238,11 +262,13 @@ class HypothesisBank:
                     branched = True
         self.stats["branch_scans"] += branched
         if not branched:
-            for c in cands:
+            for rank, c in enumerate(cands):
                 c[3].score = -c[0]
+                if self.keep_scans:
+                    c[3].seg.scans.append(own[rank])
             self.hyps.sort(key=lambda h: -h.score)      # stable: rank breaks ties
         else:
-            self._prune(cands, pres, t, z)
+            self._prune(cands, pres, t, z, own)
         if self.merge_d2 > 0 and len(self.hyps) > 1:
             self._merge()
         self.stats["best_changes"] += self.hyps[0].ekf is not prev_best
@@ -257,7 +283,7 @@ class HypothesisBank:
         self.stats["merged"] += len(self.hyps) - len(kept)
         self.hyps = kept
 
-    def _prune(self, cands, pres, t, z):
+    def _prune(self, cands, pres, t, z, own):
         """Keep the best K candidates; copy and update only the alternatives kept."""
         cands.sort(key=lambda c: (c[0], c[1], c[2]))
         keep = cands[:self.k]
@@ -269,14 +295,19 @@ class HypothesisBank:
         for neg, rank, _, h, f in keep:
             if f is None:
                 seg = h.seg if rank not in n_alt else _Segment(h.seg)
+                if self.keep_scans:
+                    seg.scans.append(own[rank])
                 out.append(_Hyp(h.ekf, -neg, seg))
                 continue
             n_alt[rank] -= 1
             pre = pres[rank]
             child = pre if n_alt[rank] == 0 else pre.copy()
-            child.update(t, z, assign=f)
+            dec = child.update(t, z, assign=f)
             self.stats["kept"] += 1
-            out.append(_Hyp(child, -neg, _Segment(h.seg)))
+            seg = _Segment(h.seg)
+            if self.keep_scans:
+                seg.scans.append((_landmark_ids(dec, len(z)), child.pose_view.copy()))
+            out.append(_Hyp(child, -neg, seg))
         self.hyps = out
 
 

@@ -23,6 +23,7 @@ ConfigError naming it.
 from __future__ import annotations
 
 import math
+import re
 import time
 
 import numpy as np
@@ -87,16 +88,36 @@ class EkfFrontend:
     Used as ``frontend`` of :func:`slamnav.smoothing.graph.build_graph`. Its landmark of
     each observation ("matched" or "new") becomes the factor's landmark; observations
     it dropped (ambiguous, too close) get no factor.
+
+    With ``hypotheses > 1`` (unknown ids) the front-end is the bank of EKF hypotheses
+    (:mod:`slamnav.slam.hypotheses`): the decisions that name the factors' landmarks
+    are those of the hypothesis that is best at the END of the log, scan by scan
+    (:meth:`final_ids`), not those of whichever was best at the time.
     """
 
     def __init__(self, settings: SlamSettings):
         self.ekf = EkfSlam(settings)
         self.key_pose: dict[int, np.ndarray] = {0: np.asarray(settings.initial_pose, float)}
+        self.bank = None
+        self._keys: list[int] = []
+        self._kept: list = []
+        if settings.hypotheses > 1 and settings.association != "known":
+            from ..slam.hypotheses import HypothesisBank
+            self.bank = HypothesisBank(self.ekf, keep_scans=True)
 
     def odom(self, rec):
-        self.ekf.predict(rec)
+        if self.bank is not None:
+            self.bank.predict(rec)
+        else:
+            self.ekf.predict(rec)
 
     def scan(self, key, t, z, ids):
+        if self.bank is not None:
+            self.bank.update(t, z)
+            self._keys.append(key)
+            # the graph keeps the observations at min_range_m or more (build_graph)
+            self._kept.append(np.asarray(z, float)[:, 0] >= self.ekf.settings.min_range_m)
+            return np.full(len(z), -1, dtype=int)      # decided at the end: final_ids
         dec = self.ekf.update(t, z, None if ids is None else list(ids))
         out = np.full(len(z), -1, dtype=int)
         for d in dec:
@@ -104,6 +125,17 @@ class EkfFrontend:
                 out[d.index] = int(d.landmark_id)
         self.key_pose[key] = self.ekf.pose.copy()
         return out
+
+    def final_ids(self):
+        """Bank only: the best hypothesis' landmark id per observation the graph kept,
+        for every scan (list of arrays, in scan order); sets ``ekf`` to that
+        hypothesis and ``key_pose`` to its poses after each scan."""
+        best = self.bank.hyps[0]
+        self.ekf = best.ekf
+        hist = best.seg.scan_history()
+        for key, (_, pose) in zip(self._keys, hist):
+            self.key_pose[key] = pose
+        return [ids[keep] for (ids, _), keep in zip(hist, self._kept)]
 
     def confirmed_ids(self) -> set:
         return {int(i) for i in self.ekf.landmarks()[0]}
@@ -243,6 +275,7 @@ class Isam2Smoother:
         gn = g.ISAM2GaussNewtonParams()
         gn.setWildfireThreshold(settings.smoother.wildfire_threshold)
         p.setOptimizationParams(gn)
+        p.setFactorization(settings.smoother.factorization.upper())
         self.isam = g.ISAM2(p)
         self._graph = g.NonlinearFactorGraph()
         self._values = g.Values()
@@ -528,6 +561,10 @@ def run_smoother(records, settings: SlamSettings | None = None, progress=None,
         s.backend == "batch" and sm.init == "ekf")
     fe = EkfFrontend(s) if want_ekf else None
     graph = build_graph(records, s, frontend=fe)
+    if fe is not None and fe.bank is not None:
+        for (_, start, end), ids in zip(graph.scans, fe.final_ids()):
+            graph.obs_id[start:end] = ids
+        counts["hypotheses"] = {**fe.bank.stats, "final": len(fe.bank.hyps)}
     if fe is not None:
         if s.association != "known":
             ok = fe.confirmed_ids()
@@ -548,7 +585,22 @@ def run_smoother(records, settings: SlamSettings | None = None, progress=None,
             init_lm = _first_sightings(m, graph, init_poses)
         values, marg_fn, lm_ids = _batch(g, m, graph, init_poses, init_lm, counts)
     else:
-        values, marg_fn, lm_ids = _isam2(m, graph, own_gating, counts, progress, on_update)
+        try:
+            values, marg_fn, lm_ids = _isam2(m, graph, own_gating, counts, progress,
+                                             on_update)
+            counts["factorization"] = sm.factorization
+        except RuntimeError as e:
+            if sm.factorization != "cholesky" or "ndeterminate" not in str(e):
+                raise
+            # too poorly conditioned for Cholesky somewhere: the whole pass again with
+            # QR (slower, stable); the graph and its associations are unchanged
+            sym = re.search(r"Symbol: (\w+)", str(e))
+            s = s.model_copy(update={"smoother": sm.model_copy(update={"factorization": "qr"})})
+            m = _Model(g, s)
+            values, marg_fn, lm_ids = _isam2(m, graph, own_gating, counts, progress,
+                                             on_update)
+            counts["factorization"] = ("qr: cholesky met an indeterminate system"
+                                       + (f" near {sym.group(1)}" if sym else ""))
     kp, kc, ids, means, covs = _key_outputs(m, values, marg_fn, graph.n_keys, lm_ids)
     poses, pcovs = row_estimates(graph, kp, kc)
     wall = time.perf_counter() - t_start
@@ -653,4 +705,10 @@ def _polish(g, isam, values, sm, counts):
     counts["polish"] = {"iterations": int(opt.iterations()),
                         "error_before": float(fg.error(values)),
                         "error_after": float(fg.error(res))}
-    return res, g.Marginals(fg, res).marginalCovariance
+    try:
+        return res, g.Marginals(fg, res).marginalCovariance
+    except RuntimeError as e:      # Cholesky of the full information: ill-conditioned
+        if "ndeterminate" not in str(e):
+            raise
+        counts["polish"]["marginals"] = "isam2's (the full graph's were indeterminate)"
+        return res, isam.marginalCovariance
