@@ -41,7 +41,7 @@ from . import kernels as _kern
 from .association import jcbb, jcbb_scan, nearest_neighbour
 from .tracks import TentativeTracks
 
-__all__ = ["EkfSlam", "Decision", "Belief", "DEFAULT_SIGMA_RANGE_M", "DEFAULT_SIGMA_BEARING_RAD"]
+__all__ = ["EkfSlam", "Decision", "Belief", "decision_ids", "DEFAULT_SIGMA_RANGE_M", "DEFAULT_SIGMA_BEARING_RAD"]
 
 DEFAULT_SIGMA_RANGE_M = 0.1
 DEFAULT_SIGMA_BEARING_RAD = 0.0175
@@ -101,6 +101,15 @@ _NO_CTX = contextlib.nullcontext()
 _new = object.__new__
 _set_index, _set_kind = Decision.index.__set__, Decision.kind.__set__
 _set_lid, _set_d2 = Decision.landmark_id.__set__, Decision.d2.__set__
+
+
+def decision_ids(decisions, k: int) -> np.ndarray:
+    """Landmark id per observation (matched or new), −1 otherwise, shape (k,)."""
+    out = np.full(k, -1, dtype=np.int64)
+    for d in decisions:
+        if d.kind in ("matched", "new") and d.landmark_id is not None:
+            out[d.index] = int(d.landmark_id)
+    return out
 
 
 def _decision(index, kind, landmark_id, d2):

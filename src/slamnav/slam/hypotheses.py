@@ -50,7 +50,7 @@ from typing import Iterable
 import numpy as np
 
 from ..geometry import wrap_angle
-from .ekf import EkfSlam
+from .ekf import EkfSlam, decision_ids
 
 __all__ = ["HypothesisBank", "drive_bank"]
 
@@ -97,7 +97,9 @@ class _Hyp:
 
 def _same_estimate(a: EkfSlam, b: EkfSlam, d2_max: float) -> bool:
     """Do ``a`` and ``b`` hold the same landmarks, with ``b``'s pose and every landmark
-    within Mahalanobis d² ``d2_max`` of ``a``'s (in ``a``'s marginals)?"""
+    within Mahalanobis d² ``d2_max`` of ``a``'s (in ``a``'s marginals)? Reads the
+    pose block and the landmarks' own blocks only, which a deferred predict leaves
+    exact (no flush needed)."""
     n = a._n
     if b._n != n or not np.array_equal(a._ids[:n], b._ids[:n]):
         return False
@@ -115,15 +117,6 @@ def _same_estimate(a: EkfSlam, b: EkfSlam, d2_max: float) -> bool:
     det = sxx * syy - sxy * sxy
     d2 = (syy * ex * ex - 2 * sxy * ex * ey + sxx * ey * ey) / det
     return bool(np.all(d2 <= d2_max))
-
-
-def _landmark_ids(decisions, k):
-    """Landmark id per observation (matched or new), −1 otherwise, shape (k,)."""
-    out = np.full(k, -1, dtype=np.int64)
-    for d in decisions:
-        if d.kind in ("matched", "new") and d.landmark_id is not None:
-            out[d.index] = int(d.landmark_id)
-    return out
 
 
 def _slot_assignment(decisions, slot_of):
@@ -230,7 +223,7 @@ class HypothesisBank:
             dec = e.update(t, z)
             a = _slot_assignment(dec, slot_of)
             if self.keep_scans:
-                own[rank] = (_landmark_ids(dec, len(z)), e.pose_view.copy())
+                own[rank] = (decision_ids(dec, len(z)), e.pose_view.copy())
 
             def term(r, slot):
                 if slot >= 0:
@@ -277,7 +270,6 @@ class HypothesisBank:
         """Drop each hypothesis that is a near-copy of a better one (see the module doc)."""
         kept: list = []
         for h in self.hyps:
-            h.ekf._flush()
             if not any(_same_estimate(g.ekf, h.ekf, self.merge_d2) for g in kept):
                 kept.append(h)
         self.stats["merged"] += len(self.hyps) - len(kept)
@@ -306,7 +298,7 @@ class HypothesisBank:
             self.stats["kept"] += 1
             seg = _Segment(h.seg)
             if self.keep_scans:
-                seg.scans.append((_landmark_ids(dec, len(z)), child.pose_view.copy()))
+                seg.scans.append((decision_ids(dec, len(z)), child.pose_view.copy()))
             out.append(_Hyp(child, -neg, seg))
         self.hyps = out
 

@@ -34,6 +34,7 @@ from ..geometry import wrap_angle
 from ..geometry.se2 import compose, compose_jac
 from ..models.range_bearing import h_jac
 from ..slam import EkfSlam, SlamRun, resolve_settings
+from ..slam.ekf import decision_ids
 from ..types import Obs
 from .graph import PoseGraph, build_graph, row_estimates
 
@@ -119,12 +120,8 @@ class EkfFrontend:
             self._kept.append(np.asarray(z, float)[:, 0] >= self.ekf.settings.min_range_m)
             return np.full(len(z), -1, dtype=int)      # decided at the end: final_ids
         dec = self.ekf.update(t, z, None if ids is None else list(ids))
-        out = np.full(len(z), -1, dtype=int)
-        for d in dec:
-            if d.kind in ("matched", "new") and d.landmark_id is not None:
-                out[d.index] = int(d.landmark_id)
         self.key_pose[key] = self.ekf.pose.copy()
-        return out
+        return decision_ids(dec, len(z))
 
     def final_ids(self):
         """Bank only: the best hypothesis' landmark id per observation the graph kept,
@@ -590,7 +587,7 @@ def run_smoother(records, settings: SlamSettings | None = None, progress=None,
                                              on_update)
             counts["factorization"] = sm.factorization
         except RuntimeError as e:
-            if sm.factorization != "cholesky" or "ndeterminate" not in str(e):
+            if sm.factorization != "cholesky" or not _indeterminate(e):
                 raise
             # too poorly conditioned for Cholesky somewhere: the whole pass again with
             # QR (slower, stable); the graph and its associations are unchanged
@@ -685,6 +682,12 @@ def _isam2(m: _Model, graph: PoseGraph, own_gating: bool, counts, progress, on_u
     return values, marg_fn, sm_.landmarks
 
 
+def _indeterminate(err: Exception) -> bool:
+    """Is this GTSAM's IndeterminateSystemException (a system too poorly conditioned
+    for the factorisation)? The Python wrapper raises it as a RuntimeError."""
+    return "Indeterminate linear system" in str(err)
+
+
 def _polish(g, isam, values, sm, counts):
     """Levenberg–Marquardt over iSAM2's own graph from its estimate, and the marginals.
 
@@ -708,7 +711,7 @@ def _polish(g, isam, values, sm, counts):
     try:
         return res, g.Marginals(fg, res).marginalCovariance
     except RuntimeError as e:      # Cholesky of the full information: ill-conditioned
-        if "ndeterminate" not in str(e):
+        if not _indeterminate(e):
             raise
         counts["polish"]["marginals"] = "isam2's (the full graph's were indeterminate)"
         return res, isam.marginalCovariance
