@@ -139,8 +139,8 @@ def navigate_scenario(scenario, seed: int | None = None,
     -------
     NavigationRun
     """
-    from ..slam import EkfSlam
     from ..types import Landmark, Truth
+    from .setup import online_estimator
 
     if seed is not None:
         scenario = scenario.model_copy(update={"seed": int(seed)})
@@ -150,7 +150,7 @@ def navigate_scenario(scenario, seed: int | None = None,
     world, sim = scenario_simulator(scenario)
     params, ss = scenario_slam_settings(scenario)
     goal = goal_in_filter_frame(scenario, ss)
-    slam = EkfSlam(ss)
+    slam = online_estimator(ss)
     known = ss.association == "known"
     first = first_scan(sim, slam, known)
     esc_rng = escape_rng(scenario.seed)
@@ -185,7 +185,10 @@ def online_slam_run(slam, nav: NavResult, settings):
     summary = {"counts": counts, "wall_s": float(nav.wall_s),
                "settings": settings.model_dump(mode="json"),
                "mean_nis": float(nis.mean()) if nis.size else None,
-               "source": "online filter of the closed loop"}
+               "backend": settings.backend,
+               "source": "online filter of the closed loop"
+               + ("; iSAM2's estimate at each step, not smoothed afterwards"
+                  if settings.backend == "isam2" else "")}
     return SlamRun(times=nav.times.copy(), poses=nav.est_poses.copy(),
                    pose_covs=nav.est_covs.copy(), map_ids=ids, map_means=means,
                    map_covs=covs, nis=nis, nis_t=np.asarray(slam.nis_t, float),
@@ -200,7 +203,7 @@ class Drive:
     Attributes
     ----------
     estimator : str
-        "ekf_slam" or "dead_reckoning".
+        "ekf_slam", "isam2" (``slam.backend``) or "dead_reckoning".
     states : list of MissionState
         Every state visited, the initial one first.
     goal_leg : NavResult
@@ -479,9 +482,9 @@ def _drive(scenario, estimator: str, slam_settings, progress=None) -> Drive:
     goal_est = goal_in_filter_frame(scenario, slam_settings)
     home_est = init[:2].copy()
     known = slam_settings.association == "known"
-    if estimator == "ekf_slam":
-        from ..slam import EkfSlam
-        est = EkfSlam(slam_settings)
+    if estimator != "dead_reckoning":
+        from .setup import online_estimator
+        est = online_estimator(slam_settings)
     else:
         off = np.asarray(slam_settings.sensor_offset, float)
         est = DeadReckoner(init, merge_m=ms.dr_merge_m, offset=off if off.any() else None,
@@ -570,7 +573,10 @@ def _slam_run(drive: Drive, settings):
     summary = {"counts": counts, "wall_s": float(drive.wall_s),
                "settings": settings.model_dump(mode="json"),
                "mean_nis": float(nis.mean()) if nis.size else None,
-               "source": "online filter of the mission (to the goal and home)"}
+               "backend": settings.backend,
+               "source": "online filter of the mission (to the goal and home)"
+               + ("; iSAM2's estimate at each step, not smoothed afterwards"
+                  if settings.backend == "isam2" else "")}
     return SlamRun(times=drive.times, poses=drive.est_poses, pose_covs=drive.est_covs,
                    map_ids=ids, map_means=means, map_covs=covs, nis=nis,
                    nis_t=np.asarray(ekf.nis_t, float), counts=counts, settings=settings,
@@ -614,7 +620,7 @@ def run_mission(scenario, seed: int | None = None, *, dead_reckoning: bool | Non
         raise InputError("the scenario has no goal; add goal = [x, y]", key="goal")
     world = build_scenario_world(scenario)
     params, ss = scenario_slam_settings(scenario)
-    drive = _drive(scenario, "ekf_slam", ss, progress)
+    drive = _drive(scenario, "isam2" if ss.backend == "isam2" else "ekf_slam", ss, progress)
     do_dr = scenario.mission.dead_reckoning if dead_reckoning is None else dead_reckoning
     dr = _drive(scenario, "dead_reckoning", ss, progress) if do_dr else None
     body, truths = [], []

@@ -10,6 +10,7 @@ import math
 import numpy as np
 
 from ..config.field import FieldSettings
+from ..errors import ConfigError
 from ..planning.potential_field import effective_radii, field_grid
 
 __all__ = ["scenario_slam_settings", "scenario_simulator", "goal_in_filter_frame",
@@ -35,6 +36,26 @@ def scenario_slam_settings(scenario):
         ss = ss.model_copy(update={"initial_pose": tuple(float(v)
                                                          for v in scenario.start_pose)})
     return params, ss
+
+
+def online_estimator(settings):
+    """The estimator a closed loop drives on, by ``slam.backend``: the EKF, or iSAM2
+    (:class:`slamnav.smoothing.online.OnlineIsam2`, the ``[gtsam]`` extra).
+
+    Raises
+    ------
+    ConfigError
+        ``backend = "batch"`` (it solves a whole log at once), or isam2 without GTSAM.
+    """
+    if settings.backend == "batch":
+        raise ConfigError("a closed loop needs an online estimator: 'batch' "
+                          "solves a whole log at once; use 'ekf' or 'isam2'",
+                          key="slam.backend")
+    if settings.backend == "isam2":
+        from ..smoothing.online import OnlineIsam2
+        return OnlineIsam2(settings)
+    from ..slam import EkfSlam
+    return EkfSlam(settings)
 
 
 def scenario_simulator(scenario):
