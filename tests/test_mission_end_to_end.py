@@ -152,3 +152,19 @@ def test_the_planner_reads_only_the_estimated_map_and_pose(scenario, monkeypatch
     assert "obstacle_radii" not in kw  # no true radii either
     # the estimated map is not the true one (it is an estimate)
     assert not np.array_equal(np.sort(means, axis=0), np.sort(r.world.landmarks, axis=0))
+
+
+def test_a_bank_of_hypotheses_drives_the_mission_when_asked():
+    """``slam.hypotheses > 1`` is not ignored in the closed loop: the bank is the
+    estimator and the loop reads its best hypothesis."""
+    from slamnav.slam.hypotheses import HypothesisBank
+    sc = load_scenario("small-mission", {"slam.hypotheses": 4, "slam.association": "jcbb"})
+    r = run_mission(sc, seed=0, dead_reckoning=False)
+    est = r.slam.est
+    assert isinstance(est, HypothesisBank)
+    assert 1 <= len(est.hyps) <= 4
+    np.testing.assert_array_equal(r.slam.est_poses[-1], est.best.pose)
+    s = r.slam.summary(sc.mission)
+    assert s["returned_home"] and s["reached_goal"]
+    ids, _, _ = est.landmarks()
+    assert ids.size == r.slam_run.map_ids.size

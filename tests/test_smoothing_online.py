@@ -125,3 +125,11 @@ def test_navigate_refuses_batch_before_driving():
     sc = load_scenario("small-mission", {"slam.backend": "batch"})
     with pytest.raises(ConfigError, match="online estimator"):
         navigate_scenario(sc)
+
+
+def test_isam2_online_refuses_a_bank_of_hypotheses():
+    from slamnav.mission.navigate import navigate_scenario
+    sc = load_scenario("small-mission", {"slam.backend": "isam2", "slam.hypotheses": 4,
+                                         "slam.association": "jcbb"})
+    with pytest.raises(ConfigError, match="hypotheses"):
+        navigate_scenario(sc)

@@ -39,22 +39,34 @@ def scenario_slam_settings(scenario):
 
 
 def online_estimator(settings):
-    """The estimator a closed loop drives on, by ``slam.backend``: the EKF, or iSAM2
+    """The estimator a closed loop drives on, by ``slam.backend``: the EKF (a
+    :class:`~slamnav.slam.hypotheses.HypothesisBank` of them with ``hypotheses > 1`` and
+    unknown ids: the loop reads the best hypothesis), or iSAM2
     (:class:`slamnav.smoothing.online.OnlineIsam2`, the ``[gtsam]`` extra).
 
     Raises
     ------
     ConfigError
-        ``backend = "batch"`` (it solves a whole log at once), or isam2 without GTSAM.
+        ``backend = "batch"`` (it solves a whole log at once), isam2 with
+        ``hypotheses > 1``, or isam2 without GTSAM.
     """
     if settings.backend == "batch":
         raise ConfigError("a closed loop needs an online estimator: 'batch' "
                           "solves a whole log at once; use 'ekf' or 'isam2'",
                           key="slam.backend")
+    bank = settings.hypotheses > 1 and settings.association != "known"
     if settings.backend == "isam2":
+        if bank:
+            raise ConfigError("the online iSAM2 estimator takes one EKF's associations: "
+                              "hypotheses > 1 is for backend 'ekf' in a closed loop (or "
+                              "offline, `slamnav slam`); set hypotheses = 1",
+                              key="slam.hypotheses")
         from ..smoothing.online import OnlineIsam2
         return OnlineIsam2(settings)
     from ..slam import EkfSlam
+    if bank:
+        from ..slam.hypotheses import HypothesisBank
+        return HypothesisBank(EkfSlam(settings))
     return EkfSlam(settings)
 
 

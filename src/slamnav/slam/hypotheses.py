@@ -168,6 +168,40 @@ class HypothesisBank:
         """The best hypothesis' filter."""
         return self.hyps[0].ekf
 
+    # the best hypothesis' estimate, read as from an EkfSlam: the bank can stand in
+    # for the filter in a closed loop (mission, navigate)
+    @property
+    def settings(self):
+        return self.best.settings
+
+    @property
+    def t(self) -> float:
+        return self.best.t
+
+    @property
+    def pose(self) -> np.ndarray:
+        return self.best.pose
+
+    @property
+    def pose_cov(self) -> np.ndarray:
+        return self.best.pose_cov
+
+    @property
+    def counts(self) -> dict:
+        return self.best.counts
+
+    @property
+    def nis(self):
+        return self.best.nis
+
+    @property
+    def nis_t(self):
+        return self.best.nis_t
+
+    def landmarks(self, include_provisional: bool = False):
+        """The best hypothesis' map (see :meth:`EkfSlam.landmarks`)."""
+        return self.best.landmarks(include_provisional)
+
     def predict(self, odom) -> None:
         """Predict every hypothesis with one ODOM record."""
         for h in self.hyps:
@@ -204,8 +238,11 @@ class HypothesisBank:
         return bool(((inside >= 2) | ((dmin > self.gate - self.margin)
                                        & (dmin < self.gate))).any())
 
-    def update(self, t: float, z) -> None:
-        """One scan: update every hypothesis, score and build the children, prune."""
+    def update(self, t: float, z, ids=None) -> None:
+        """One scan: update every hypothesis, score and build the children, prune.
+
+        ``ids`` is accepted for EkfSlam's signature and ignored: the bank is for
+        unknown association."""
         z = np.asarray(z, dtype=float).reshape(-1, 2)
         ok = z[:, 0] >= self.hyps[0].ekf.settings.min_range_m
         prev_best = self.hyps[0].ekf
