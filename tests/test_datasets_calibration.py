@@ -51,8 +51,9 @@ def _obj(c, lag, tau):
 
 
 def test_calibrate_finds_the_command_lag(tmp_path):
+    # the recording this test was written on: the camera sees tubes down to 0.3 m
     write_mrclam_like(tmp_path, np.random.default_rng(8), omega_scale=0.85, duration_s=300.0,
-                      odom_lag_s=0.3)
+                      odom_lag_s=0.3, min_range_m=0.3)
     c = calibrate(*_sightings(tmp_path))
     # weakly determined here (the simulated controller's commands change smoothly)
     assert 0.15 <= c["lag_s"] <= 0.4, c

@@ -4,9 +4,9 @@
 (``Barcodes.dat``, ``Landmark_Groundtruth.dat``, ``Robot1_{Odometry,Measurement,
 Groundtruth}.dat``, 0.02 s grid): one robot drives between random waypoints in a
 15 × 8 m room with 15 tubes (one pair ``close_pair_m`` apart, as tubes 6 and 7 of the
-real lab), its camera sees ±31° up to ``max_range_m``, other robots drive around,
-hide tubes behind them and are sighted themselves (with their own barcodes, which the
-loader drops). The odometry file holds the COMMANDS; the robot actually moves at
+real lab), its camera sees ±31° from ``min_range_m`` to ``max_range_m``, other robots
+drive around, hide tubes behind them and are sighted themselves (with their own
+barcodes, which the loader drops). The odometry file holds the COMMANDS; the robot actually moves at
 ``omega_scale`` × the commanded turn rate and ``v_scale`` × the commanded speed (plus
 noise), ``odom_lag_s`` after the command's stamp, through a first-order response with
 time constant ``drive_tau_s``, losing ``v_turn_coef`` · |ω| of its speed in turns (as
@@ -35,6 +35,9 @@ SIM_DEFAULTS = {
     "min_spacing_m": 1.5,
     "fov_rad": math.radians(31.0),
     "max_range_m": 5.0,
+    # the camera's near limit: the shortest range logged in Datasets 1 and 2 is
+    # 0.93-1.06 m on each of the ten robots (none closer; 0.3 m before this was measured)
+    "min_range_m": 1.0,
     "frame_s": 0.2,              # camera frame period
     "p_detect": 0.8,
     "sigma_range_m": 0.05,       # + 2 % of the range
@@ -169,7 +172,8 @@ def write_mrclam_like(folder, rng: np.random.Generator, **options) -> dict:
             d = p - x[:2]
             rng_true = float(np.hypot(*d))
             b = wrap_angle(math.atan2(d[1], d[0]) - x[2])
-            if rng_true > o["max_range_m"] or abs(b) > o["fov_rad"] or rng_true < 0.3:
+            if rng_true > o["max_range_m"] or abs(b) > o["fov_rad"] \
+                    or rng_true < o["min_range_m"]:
                 continue
             # occluded by another robot nearer on the line of sight
             blocked = False
