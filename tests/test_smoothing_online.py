@@ -133,3 +133,39 @@ def test_isam2_online_refuses_a_bank_of_hypotheses():
                                          "slam.association": "jcbb"})
     with pytest.raises(ConfigError, match="hypotheses"):
         navigate_scenario(sc)
+
+
+def test_online_isam2_goes_on_with_qr_when_cholesky_meets_an_indeterminate_system(monkeypatch):
+    """A valid run never ends in GTSAM's IndeterminateSystemException: the scans so far
+    are replayed into an iSAM2 with QR; other errors still raise."""
+    from slamnav.simulation import simulate
+    from slamnav.slam import resolve_settings
+    from slamnav.smoothing import backend as B
+    from slamnav.smoothing.online import OnlineIsam2
+    sc = load_scenario("thesis-20", {"duration_s": 8.0, "slam.association": "known",
+                                     "slam.backend": "isam2"})
+    recs = list(simulate(sc, seed=2).log_records(with_ids=True))
+    s, _ = resolve_settings(recs, sc.slam)
+    ref = _feed(OnlineIsam2(s), recs, True)
+    orig = B.Isam2Smoother.update
+
+    def flaky(self):
+        if self.s.smoother.factorization == "cholesky" and self.n_updates == 7:
+            raise RuntimeError("\nIndeterminate linear system detected while working near "
+                               "variable\n8646911284551356400 (Symbol: x7).\n")
+        return orig(self)
+
+    monkeypatch.setattr(B.Isam2Smoother, "update", flaky)
+    est = OnlineIsam2(s)
+    got = _feed(est, recs, True)
+    assert est.counts["factorization"] == "qr: cholesky met an indeterminate system near x7"
+    assert est.sm.s.smoother.factorization == "qr"
+    assert len(got) == len(ref)
+    assert np.abs(np.array([p for _, p in got]) - np.array([p for _, p in ref])).max() < 1e-6
+
+    def broken(self):
+        raise RuntimeError("something else")
+
+    monkeypatch.setattr(B.Isam2Smoother, "update", broken)
+    with pytest.raises(RuntimeError, match="something else"):
+        _feed(OnlineIsam2(s), recs, True)

@@ -14,12 +14,16 @@ an :class:`~.backend.Isam2Smoother`:
   EKF: a bank's decisions are only final at the end of a log.
 
 The map (means and marginal covariances) is read from iSAM2 lazily, once per update.
+If GTSAM's Cholesky meets an indeterminate system (see :mod:`.backend`), the scans so
+far are replayed into a new iSAM2 with QR and the run goes on (``counts`` say so).
 Unlike the EKF, a replay of the mission's log with ``--backend isam2`` does not give
 the online poses back: the replay's poses are smoothed (every pose given every scan),
 these are what the robot knew at the time.
 """
 
 from __future__ import annotations
+
+import re
 
 import numpy as np
 
@@ -28,7 +32,7 @@ from ..geometry.se2 import compose, compose_jac
 from ..models.noise import odometry_cov
 from ..slam import EkfSlam
 from ..slam.ekf import decision_ids
-from .backend import Isam2Smoother
+from .backend import Isam2Smoother, _indeterminate
 
 __all__ = ["OnlineIsam2"]
 
@@ -50,8 +54,8 @@ class OnlineIsam2:
 
     def __init__(self, settings: SlamSettings):
         self.settings = settings
-        self.sm = Isam2Smoother(settings)
-        self.sm.exact_pose = True      # the next keyframe starts from the current estimate
+        self.sm = self._smoother(settings)
+        self._hist: list = []          # per scan: (composed increment or None, cov, factors)
         self.front = None if settings.association == "known" else EkfSlam(settings)
         self._noise = settings.odometry_noise.model_dump()
         self._acc = np.zeros(3)
@@ -63,9 +67,37 @@ class OnlineIsam2:
         self._map = None
         self.t = 0.0
         self.counts = {"predict": 0, "scans": 0, "obs": 0, "factors_br": 0,
-                       "keyframes": 1, "updates": 0}
+                       "keyframes": 1, "updates": 0,
+                       "factorization": settings.smoother.factorization}
         self.nis: list[float] = []        # a smoother has no innovations
         self.nis_t: list[float] = []
+
+    @staticmethod
+    def _smoother(settings):
+        sm = Isam2Smoother(settings)
+        sm.exact_pose = True           # the next keyframe starts from the current estimate
+        return sm
+
+    def _apply(self, sm, entry) -> None:
+        delta, cov, factors = entry
+        if delta is not None:
+            sm.add_odometry(delta, cov)
+        for j, zz in factors:
+            sm.add_observation(j, zz)
+        sm.update()
+
+    def _replay_with_qr(self, err) -> None:
+        """Every scan so far into a new iSAM2 with QR (slower, stable)."""
+        s = self.settings
+        s = s.model_copy(update={"smoother": s.smoother.model_copy(
+            update={"factorization": "qr"})})
+        sm = self._smoother(s)
+        for entry in self._hist:
+            self._apply(sm, entry)
+        self.sm = sm
+        sym = re.search(r"Symbol: (\w+)", str(err))
+        self.counts["factorization"] = ("qr: cholesky met an indeterminate system"
+                                        + (f" near {sym.group(1)}" if sym else ""))
 
     # ------------------------------------------------------------------ reading
     @property
@@ -126,16 +158,22 @@ class OnlineIsam2:
         else:
             lid = (np.full(len(z), -1, dtype=np.int64) if ids is None
                    else np.asarray(ids, dtype=np.int64).reshape(-1))
+        delta = cov = None
         if self._n_acc:
-            self.sm.add_odometry(self._acc, 0.5 * (self._Pacc + self._Pacc.T))
+            delta, cov = self._acc, 0.5 * (self._Pacc + self._Pacc.T)
             self._acc, self._Pacc, self._n_acc = np.zeros(3), np.zeros((3, 3)), 0
             self.counts["keyframes"] += 1
         keep = z[:, 0] >= self.settings.min_range_m
-        for j, zz in zip(lid[keep], z[keep]):
-            if j >= 0:
-                self.sm.add_observation(int(j), zz)
-                self.counts["factors_br"] += 1
-        self.sm.update()
+        factors = [(int(j), zz.copy()) for j, zz in zip(lid[keep], z[keep]) if j >= 0]
+        self.counts["factors_br"] += len(factors)
+        entry = (delta, cov, factors)
+        self._hist.append(entry)
+        try:
+            self._apply(self.sm, entry)
+        except RuntimeError as e:
+            if self.sm.s.smoother.factorization != "cholesky" or not _indeterminate(e):
+                raise
+            self._replay_with_qr(e)
         isam, m = self.sm.isam, self.sm.m
         key = m.X(self.sm.k)
         self._key_x, self._key_P = m.robot(isam.calculateEstimatePose2(key),
