@@ -17,3 +17,18 @@ def need(sub):
     if not p.is_dir():
         pytest.skip(f"dataset folder {p} absent (set SLAMNAV_DATA to the data folder)")
     return p
+
+
+def cholesky_indeterminate_at(monkeypatch, n_updates: int = 7):
+    """Make iSAM2's update with Cholesky raise GTSAM's IndeterminateSystemException (as
+    the Python wrapper words it, near ``x7``) at its ``n_updates``-th update; QR runs."""
+    from slamnav.smoothing import backend as B
+    orig = B.Isam2Smoother.update
+
+    def flaky(self):
+        if self.s.smoother.factorization == "cholesky" and self.n_updates == n_updates:
+            raise RuntimeError("\nIndeterminate linear system detected while working near "
+                               "variable\n8646911284551356400 (Symbol: x7).\n")
+        return orig(self)
+
+    monkeypatch.setattr(B.Isam2Smoother, "update", flaky)

@@ -7,6 +7,7 @@ import sys
 
 import numpy as np
 import pytest
+from conftest import cholesky_indeterminate_at
 
 from slamnav.config.scenario import load_scenario
 from slamnav.config.slam import SlamSettings
@@ -407,15 +408,7 @@ def test_isam2_starts_again_with_qr_when_cholesky_meets_an_indeterminate_system(
     recs = sim.log_records(with_ids=True)
     ref = run_smoother(recs, sc.slam)
     assert ref.summary["counts"]["factorization"] == "cholesky"
-    orig = B.Isam2Smoother.update
-
-    def flaky(self):
-        if self.s.smoother.factorization == "cholesky" and self.n_updates == 7:
-            raise RuntimeError("\nIndeterminate linear system detected while working near "
-                               "variable\n8646911284551356400 (Symbol: x7).\n")
-        return orig(self)
-
-    monkeypatch.setattr(B.Isam2Smoother, "update", flaky)
+    cholesky_indeterminate_at(monkeypatch, 7)
     run = run_smoother(recs, sc.slam)
     assert run.summary["counts"]["factorization"] == (
         "qr: cholesky met an indeterminate system near x7")

@@ -7,6 +7,7 @@ import json
 
 import numpy as np
 import pytest
+from conftest import cholesky_indeterminate_at
 
 from slamnav.config.scenario import load_scenario
 from slamnav.errors import ConfigError
@@ -147,15 +148,7 @@ def test_online_isam2_goes_on_with_qr_when_cholesky_meets_an_indeterminate_syste
     recs = list(simulate(sc, seed=2).log_records(with_ids=True))
     s, _ = resolve_settings(recs, sc.slam)
     ref = _feed(OnlineIsam2(s), recs, True)
-    orig = B.Isam2Smoother.update
-
-    def flaky(self):
-        if self.s.smoother.factorization == "cholesky" and self.n_updates == 7:
-            raise RuntimeError("\nIndeterminate linear system detected while working near "
-                               "variable\n8646911284551356400 (Symbol: x7).\n")
-        return orig(self)
-
-    monkeypatch.setattr(B.Isam2Smoother, "update", flaky)
+    cholesky_indeterminate_at(monkeypatch, 7)
     est = OnlineIsam2(s)
     got = _feed(est, recs, True)
     assert est.counts["factorization"] == "qr: cholesky met an indeterminate system near x7"
