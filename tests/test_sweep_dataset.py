@@ -227,3 +227,10 @@ def test_dask_cluster_gives_the_serial_bytes(tmp_path):
     assert ((tmp_path / "dask" / "runs.csv").read_bytes()
             == (tmp_path / "serial" / "runs.csv").read_bytes())
     assert not math.isnan(float(_rows(tmp_path / "dask" / "runs.csv")[0]["ate_rmse_m"]))
+
+
+def test_simulated_camera_near_limit_must_be_below_its_range():
+    from slamnav.errors import ConfigError
+    with pytest.raises(ConfigError, match="sim.min_range_m"):
+        resolve_mrclam_sim(None, {"sim.min_range_m": 6.0})
+    assert resolve_mrclam_sim(None, {"sim.min_range_m": 0.3}).sim["min_range_m"] == 0.3

@@ -3,15 +3,15 @@
 :func:`write_mrclam_like` writes a folder the MRCLAM loader reads like a real one
 (``Barcodes.dat``, ``Landmark_Groundtruth.dat``, ``Robot1_{Odometry,Measurement,
 Groundtruth}.dat``, 0.02 s grid): one robot drives between random waypoints in a
-15 × 8 m room with 15 tubes (one pair ``close_pair_m`` apart, as tubes 6 and 7 of the
-real lab), its camera sees ±31° from ``min_range_m`` to ``max_range_m``, other robots
-drive around, hide tubes behind them and are sighted themselves (with their own
-barcodes, which the loader drops). The odometry file holds the COMMANDS; the robot actually moves at
-``omega_scale`` × the commanded turn rate and ``v_scale`` × the commanded speed (plus
+15 × 8 m room with 15 tubes (one pair ``close_pair_m`` apart, as tubes 6 and 7 of the real
+lab), its camera sees ±31° from ``min_range_m`` to ``max_range_m``, other robots drive
+around, hide tubes behind them and are sighted themselves (with their own barcodes,
+which the loader drops). The odometry file holds the COMMANDS; the robot actually moves
+at ``omega_scale`` × the commanded turn rate and ``v_scale`` × the commanded speed (plus
 noise), ``odom_lag_s`` after the command's stamp, through a first-order response with
 time constant ``drive_tau_s``, losing ``v_turn_coef`` · |ω| of its speed in turns (as
-MRCLAM's robots do), none of which the file says. Range noise is heavy-tailed: Gaussian plus a
-fraction ``gross_frac`` of gross errors (uniform ±``gross_m``).
+MRCLAM's robots do), none of which the file says. Range noise is heavy-tailed: Gaussian
+plus a fraction ``gross_frac`` of gross errors (uniform ±``gross_m``).
 """
 
 from __future__ import annotations

@@ -294,6 +294,10 @@ def study_from_spec(data: Mapping, kind: str, path: str | None = None) -> Datase
                {**SIM_DEFAULTS, **sim_given}.items() if k not in draw}
         sim = {k: ([float(x) for x in v] if isinstance(v, list) else float(v))
                for k, v in sim.items()}
+        lo, hi = ({**SIM_DEFAULTS, **sim_given}.get(k) for k in ("min_range_m", "max_range_m"))
+        if "min_range_m" not in draw and "max_range_m" not in draw and lo >= hi:
+            raise ConfigError(f"min_range_m {lo:g} must be below max_range_m {hi:g} (the "
+                              "camera would see nothing)", path=path, key="sim.min_range_m")
     loader = _resolve_loader(mod, name, _table(data, "loader", path), path)
     slam_given = _table(data, "slam", path)
     if "initial_pose" in slam_given:

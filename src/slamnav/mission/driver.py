@@ -170,6 +170,13 @@ def navigate_scenario(scenario, seed: int | None = None,
                          final_map=slam.landmarks(), slam_run=online_slam_run(slam, nav, ss))
 
 
+def _online_source(what: str, settings) -> str:
+    """summary.json's ``source`` of an online run (iSAM2's is not smoothed afterwards)."""
+    if settings.backend == "isam2":
+        return what + "; iSAM2's estimate at each step, not smoothed afterwards"
+    return what
+
+
 def online_slam_run(slam, nav: NavResult, settings):
     """A :class:`slamnav.slam.SlamRun` from the online filter of a closed loop.
 
@@ -186,9 +193,7 @@ def online_slam_run(slam, nav: NavResult, settings):
                "settings": settings.model_dump(mode="json"),
                "mean_nis": float(nis.mean()) if nis.size else None,
                "backend": settings.backend,
-               "source": "online filter of the closed loop"
-               + ("; iSAM2's estimate at each step, not smoothed afterwards"
-                  if settings.backend == "isam2" else "")}
+               "source": _online_source("online filter of the closed loop", settings)}
     return SlamRun(times=nav.times.copy(), poses=nav.est_poses.copy(),
                    pose_covs=nav.est_covs.copy(), map_ids=ids, map_means=means,
                    map_covs=covs, nis=nis, nis_t=np.asarray(slam.nis_t, float),
@@ -574,9 +579,8 @@ def _slam_run(drive: Drive, settings):
                "settings": settings.model_dump(mode="json"),
                "mean_nis": float(nis.mean()) if nis.size else None,
                "backend": settings.backend,
-               "source": "online filter of the mission (to the goal and home)"
-               + ("; iSAM2's estimate at each step, not smoothed afterwards"
-                  if settings.backend == "isam2" else "")}
+               "source": _online_source(
+                   "online filter of the mission (to the goal and home)", settings)}
     return SlamRun(times=drive.times, poses=drive.est_poses, pose_covs=drive.est_covs,
                    map_ids=ids, map_means=means, map_covs=covs, nis=nis,
                    nis_t=np.asarray(ekf.nis_t, float), counts=counts, settings=settings,

@@ -587,17 +587,13 @@ def run_smoother(records, settings: SlamSettings | None = None, progress=None,
                                              on_update)
             counts["factorization"] = sm.factorization
         except RuntimeError as e:
-            if sm.factorization != "cholesky" or not _indeterminate(e):
-                raise
             # too poorly conditioned for Cholesky somewhere: the whole pass again with
             # QR (slower, stable); the graph and its associations are unchanged
-            sym = re.search(r"Symbol: (\w+)", str(e))
-            s = s.model_copy(update={"smoother": sm.model_copy(update={"factorization": "qr"})})
+            s, note = qr_fallback(s, e)
             m = _Model(g, s)
             values, marg_fn, lm_ids = _isam2(m, graph, own_gating, counts, progress,
                                              on_update)
-            counts["factorization"] = ("qr: cholesky met an indeterminate system"
-                                       + (f" near {sym.group(1)}" if sym else ""))
+            counts["factorization"] = note
     kp, kc, ids, means, covs = _key_outputs(m, values, marg_fn, graph.n_keys, lm_ids)
     poses, pcovs = row_estimates(graph, kp, kc)
     wall = time.perf_counter() - t_start
@@ -686,6 +682,17 @@ def _indeterminate(err: Exception) -> bool:
     """Is this GTSAM's IndeterminateSystemException (a system too poorly conditioned
     for the factorisation)? The Python wrapper raises it as a RuntimeError."""
     return "Indeterminate linear system" in str(err)
+
+
+def qr_fallback(s: SlamSettings, err: Exception):
+    """After Cholesky met ``err`` (indeterminate): the settings with QR, and the note
+    ``counts.factorization`` gets. Re-raises any other error, or one under QR."""
+    if s.smoother.factorization != "cholesky" or not _indeterminate(err):
+        raise err
+    sym = re.search(r"Symbol: (\w+)", str(err))
+    note = "qr: cholesky met an indeterminate system" + (f" near {sym.group(1)}" if sym else "")
+    return s.model_copy(update={"smoother": s.smoother.model_copy(
+        update={"factorization": "qr"})}), note
 
 
 def _polish(g, isam, values, sm, counts):

@@ -26,7 +26,8 @@ from ..geometry.se2 import compose, compose_jac
 from ..models.noise import odometry_cov
 from ..types import Obs, Odom
 
-__all__ = ["PoseGraph", "build_graph", "compose_increments", "row_estimates"]
+__all__ = ["PoseGraph", "build_graph", "compose_increments", "compose_step",
+           "row_estimates"]
 
 
 @dataclass
@@ -82,6 +83,23 @@ class PoseGraph:
         return int(self.key_t.size)
 
 
+def compose_step(x, P, d, Pd):
+    """``x ⊕ d`` and its covariance to first order, ``J_a P J_aᵀ + J_b P_d J_bᵀ``
+    (x and d independent; not symmetrised, callers do that where they store it).
+
+    Parameters
+    ----------
+    x, d : ndarray, shape (3,)
+    P, Pd : ndarray, shape (3, 3)
+
+    Returns
+    -------
+    ndarray, shape (3,), ndarray, shape (3, 3)
+    """
+    ja, jb = compose_jac(x, d)
+    return compose(x, d), ja @ P @ ja.T + jb @ np.asarray(Pd, float) @ jb.T
+
+
 def compose_increments(deltas, covs):
     """Compose odometry increments and propagate their covariance to first order.
 
@@ -109,9 +127,7 @@ def compose_increments(deltas, covs):
     P = np.zeros((3, 3))
     for d, Pd in zip(np.asarray(deltas, float).reshape(-1, 3),
                      np.asarray(covs, float).reshape(-1, 3, 3)):
-        ja, jb = compose_jac(acc, d)
-        P = ja @ P @ ja.T + jb @ Pd @ jb.T
-        acc = compose(acc, d)
+        acc, P = compose_step(acc, P, d, Pd)
     return acc, 0.5 * (P + P.T)
 
 
@@ -199,9 +215,7 @@ def build_graph(records, settings: SlamSettings, frontend=None) -> PoseGraph:
             flush()
             d = np.asarray(r.delta, float)
             Pd = r.cov if r.cov is not None else odometry_cov(d, **noise)
-            ja, jb = compose_jac(acc, d)
-            P = ja @ P @ ja.T + jb @ np.asarray(Pd, float) @ jb.T
-            acc = compose(acc, d)
+            acc, P = compose_step(acc, P, d, Pd)
             n_acc += 1
             counts["odom"] += 1
             if frontend is not None:
@@ -259,8 +273,6 @@ def row_estimates(graph: PoseGraph, key_poses, key_covs):
         if not d.any() and not graph.row_cov[i].any():
             poses[i], covs[i] = x, key_covs[k]
             continue
-        ja, jb = compose_jac(x, d)
-        poses[i] = compose(x, d)
-        c = ja @ key_covs[k] @ ja.T + jb @ graph.row_cov[i] @ jb.T
+        poses[i], c = compose_step(x, key_covs[k], d, graph.row_cov[i])
         covs[i] = 0.5 * (c + c.T)
     return poses, covs

@@ -23,16 +23,15 @@ these are what the robot knew at the time.
 
 from __future__ import annotations
 
-import re
-
 import numpy as np
 
 from ..config.slam import SlamSettings
-from ..geometry.se2 import compose, compose_jac
+from ..geometry.se2 import compose
 from ..models.noise import odometry_cov
 from ..slam import EkfSlam
 from ..slam.ekf import decision_ids
-from .backend import Isam2Smoother, _indeterminate
+from .backend import Isam2Smoother, qr_fallback
+from .graph import compose_step
 
 __all__ = ["OnlineIsam2"]
 
@@ -88,16 +87,12 @@ class OnlineIsam2:
 
     def _replay_with_qr(self, err) -> None:
         """Every scan so far into a new iSAM2 with QR (slower, stable)."""
-        s = self.settings
-        s = s.model_copy(update={"smoother": s.smoother.model_copy(
-            update={"factorization": "qr"})})
+        s, note = qr_fallback(self.sm.s, err)
         sm = self._smoother(s)
         for entry in self._hist:
             self._apply(sm, entry)
         self.sm = sm
-        sym = re.search(r"Symbol: (\w+)", str(err))
-        self.counts["factorization"] = ("qr: cholesky met an indeterminate system"
-                                        + (f" near {sym.group(1)}" if sym else ""))
+        self.counts["factorization"] = note
 
     # ------------------------------------------------------------------ reading
     @property
@@ -110,8 +105,7 @@ class OnlineIsam2:
     def pose_cov(self) -> np.ndarray:
         if not self._n_acc:
             return self._key_P.copy()
-        ja, jb = compose_jac(self._key_x, self._acc)
-        c = ja @ self._key_P @ ja.T + jb @ self._Pacc @ jb.T
+        c = compose_step(self._key_x, self._key_P, self._acc, self._Pacc)[1]
         return 0.5 * (c + c.T)
 
     def landmarks(self):
@@ -131,9 +125,7 @@ class OnlineIsam2:
         """Compose one ODOM increment into the pending keyframe's."""
         d = np.asarray(odom.delta, float).reshape(3)
         Pd = odom.cov if odom.cov is not None else odometry_cov(d, **self._noise)
-        ja, jb = compose_jac(self._acc, d)
-        self._Pacc = ja @ self._Pacc @ ja.T + jb @ np.asarray(Pd, float) @ jb.T
-        self._acc = compose(self._acc, d)
+        self._acc, self._Pacc = compose_step(self._acc, self._Pacc, d, Pd)
         self._n_acc += 1
         if self.front is not None:
             self.front.predict(odom)
@@ -171,8 +163,6 @@ class OnlineIsam2:
         try:
             self._apply(self.sm, entry)
         except RuntimeError as e:
-            if self.sm.s.smoother.factorization != "cholesky" or not _indeterminate(e):
-                raise
             self._replay_with_qr(e)
         isam, m = self.sm.isam, self.sm.m
         key = m.X(self.sm.k)
