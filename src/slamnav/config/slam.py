@@ -145,9 +145,19 @@ class SlamSettings(Settings):
         re-observing a landmark just added; off = the thesis' standard EKF.
     confirm_after : int
         Provisional landmarks: confirmed after this many sightings (0 = off: every new
-        landmark is confirmed at once, as in the thesis).
+        landmark is confirmed at once, as in the thesis). Ignored with
+        ``association="known"`` (a landmark with an id is never spurious).
     confirm_window : int
-        A provisional landmark not confirmed within this many scans is removed.
+        A provisional landmark not confirmed within this many scans is removed; 0 =
+        never by time (it waits for its confirming sighting: a rarely seen landmark
+        is not lost, and with the consider update an unconfirmed one moves nothing).
+    provisional_update : {"full", "consider"}
+        How a provisional landmark's sightings are fused: ``full`` = like any other
+        (they also correct the pose and the map, so removing a wrong landmark leaves
+        its corrections behind); ``consider`` = a Schmidt (consider) update of that
+        landmark alone — its mean, its variance and its correlations with the rest
+        are updated, the pose and the other landmarks are not — so a provisional
+        landmark can be removed without a trace. Only with ``confirm_after`` > 0.
     tentative_after : int
         Tentative landmarks (:mod:`slamnav.slam.tracks`, unknown association only): an
         observation that would start a landmark first starts a tentative track outside
@@ -213,7 +223,8 @@ class SlamSettings(Settings):
     joseph: bool = False
     fej: bool = False
     confirm_after: int = Field(0, ge=0)
-    confirm_window: int = Field(10, ge=1)
+    confirm_window: int = Field(10, ge=0)
+    provisional_update: Literal["full", "consider"] = "full"
     tentative_after: int = Field(0, ge=0)
     tentative_window_s: float = Field(5.0, gt=0)
     ambiguity_margin: float = Field(0.0, ge=0)

@@ -190,7 +190,7 @@ class EkfSlam:
         self.counts = {"predict": 0, "scans": 0, "obs": 0, "matched": 0, "new": 0,
                        "ambiguous": 0, "dropped": 0, "removed": 0, "jcbb_fallback": 0,
                        "updates_skipped": 0, "obs_skipped": 0, "fej_standard": 0,
-                       "fej_clipped": 0, "tentative": 0}
+                       "fej_clipped": 0, "tentative": 0, "duplicates": 0}
         #: (t, message) of every skipped update (see :meth:`_correct`)
         self.skipped: list[tuple[float, str]] = []
         self._tracks = (TentativeTracks(s.tentative_after, s.tentative_window_s, s.gate_d2)
@@ -231,6 +231,13 @@ class EkfSlam:
         ids = self._ids[:self._n].view()
         ids.flags.writeable = False
         return Belief(self.t, self.state, self.cov, ids, self.pose_view, self.pose_cov_view)
+
+    @property
+    def confirm_k(self) -> int:
+        """Sightings that confirm a landmark (``confirm_after``); 0 with known ids,
+        where no landmark is spurious."""
+        s = self.settings
+        return 0 if s.association == "known" else s.confirm_after
 
     @property
     def n_landmarks(self) -> int:
@@ -276,7 +283,7 @@ class EkfSlam:
 
     def confirmed_mask(self) -> np.ndarray:
         """Which landmarks are confirmed, shape (n,) bool."""
-        k = self.settings.confirm_after
+        k = self.confirm_k
         if k <= 0:
             return np.ones(self._n, bool)
         return self._seen[:self._n] >= k
@@ -539,6 +546,13 @@ class EkfSlam:
         zp, S, Hx, Hm, d2 = self._kb.gate_all(self._x, self._P, self._n, self.R,
                                               self._offset_arr, zz, self._xl)  # d2: (k, n)
         k = len(rows)
+        prov = self._provisional_slots()
+        if prov is not None:
+            # confirmed landmarks first; provisional ones only get what is left over
+            # (else a provisional copy takes a mapped tube's sighting, and its pose
+            # correction with it)
+            d2_all, d2 = d2, d2.copy()
+            d2[:, prov] = np.inf
         nn = self._kb.nn_assign or nearest_neighbour     # compiled twin when numba is there
         if self.settings.association == "jcbb" and 1 < k <= self.settings.jcbb_max_obs:
             assign = self._jcbb(zz, zp, d2, Hx, Hm)
@@ -551,6 +565,21 @@ class EkfSlam:
             assign = nn(d2, self._gate)
         pairs = []
         assign = np.asarray(assign, dtype=np.int64)
+        if prov is not None:
+            free = assign < 0
+            if free.any():
+                sub = np.where(prov[None, :], d2_all, np.inf)
+                sub[~free] = np.inf
+                taken = set(assign[assign >= 0].tolist())
+                for r in np.argsort(sub.min(axis=1)).tolist():
+                    if not free[r]:
+                        continue
+                    c = int(np.argmin(sub[r]))
+                    if sub[r, c] < self._gate and c not in taken:
+                        assign[r] = c
+                        taken.add(c)
+                        sub[:, c] = np.inf
+            d2 = d2_all
         al = assign.tolist()
         dsel = d2[np.arange(k), np.maximum(assign, 0)].tolist() if k else []
         dmin = d2.min(axis=1).tolist()
@@ -634,6 +663,14 @@ class EkfSlam:
                     self.settings.gate_prob, cand, self.settings.jcbb_max_nodes,
                     compiled=compiled)
 
+    def _provisional_slots(self):
+        """Consider mode: bool mask of the provisional slots (None when off or none)."""
+        s = self.settings
+        if s.provisional_update != "consider" or self.confirm_k <= 0:
+            return None
+        m = self._seen[:self._n] < self.confirm_k
+        return m if m.any() else None
+
     def _take_id(self) -> int:
         while self._next_id in self._slot_of:
             self._next_id += 1
@@ -661,7 +698,25 @@ class EkfSlam:
         ``counts["updates_skipped"]`` / ``["obs_skipped"]`` and warns (NIS NaN).
         """
         slots = np.fromiter((p[1] for p in pairs), dtype=np.int64, count=len(pairs))
+        s = self.settings
+        prov = (self._seen[slots] < self.confirm_k
+                if s.provisional_update == "consider" and self.confirm_k > 0 else None)
         self._seen[slots] += 1      # sightings; a slot at most once per scan
+        if prov is not None and prov.any():
+            # confirmed landmarks first (they move the pose), then the provisional
+            # ones, each by itself, against the corrected state
+            d2 = np.empty(len(pairs))
+            full = np.flatnonzero(~prov)
+            if full.size:
+                d2[full] = self._fuse(z, [pairs[i] for i in full])
+            for i in np.flatnonzero(prov).tolist():
+                d2[i] = self._consider_update(z[pairs[i][0]], int(pairs[i][1]))
+            return d2
+        return self._fuse(z, pairs)
+
+    def _fuse(self, z, pairs):
+        """The update of :meth:`_correct` for ``pairs`` (every state may move)."""
+        slots = np.fromiter((p[1] for p in pairs), dtype=np.int64, count=len(pairs))
         obs = [p[0] for p in pairs]
         zs = np.ascontiguousarray(z[obs])
         k = len(pairs)
@@ -687,6 +742,59 @@ class EkfSlam:
                     self._skip(b - a, e)
         self.nis.extend(d2.tolist())
         self.nis_t.extend([self.t] * len(pairs))
+        return d2
+
+    def _consider_update(self, zi, slot):
+        """Schmidt (consider) update of one provisional landmark; returns its NIS.
+
+        With H = [H_x | H_m] (pose and landmark ``slot`` = block a) and S the full
+        innovation covariance, the gain is K = [0; K_a], K_a = (P Hᵀ)_a S⁻¹: only the
+        landmark's mean moves, P_aa ← P_aa − K_a S K_aᵀ and P_ab ← P_ab − K_a (H P)_b;
+        P_bb (the pose and every other landmark) is unchanged. That is the best
+        estimate of the landmark alone and keeps P consistent (Schmidt 1966; Simon,
+        "Optimal State Estimation", 2006, §7.5), so removing the landmark later leaves
+        the rest as if it had never been seen. O(N).
+        """
+        self._flush()
+        N = self.dim
+        P, x = self._P, self._x
+        zp, S1, Hx, Hm = self._predict_obs(np.array([slot], dtype=np.int64))
+        S, Hx, Hm = S1[0], Hx[0], Hm[0]
+        nu = np.asarray(zi, float) - zp[0]
+        nu[1] = wrap_angle(float(nu[1]))
+        j = 3 + 2 * slot
+        # columns 0–2 and j, j+1 of P, read from the upper triangle
+        C = np.empty((N, 5))
+        Pr = np.triu(P[:3, :3])
+        C[:3, :3] = Pr + np.triu(Pr, 1).T
+        C[3:, :3] = P[:3, 3:N].T
+        for c, col in enumerate((j, j + 1)):
+            C[:col, 3 + c] = P[:col, col]
+            C[col:, 3 + c] = P[col, col:N]
+        PHt = C[:, :3] @ Hx.T + C[:, 3:] @ Hm.T                 # (N, 2)
+        try:
+            with np.errstate(all="raise"):
+                d2 = float(nu @ np.linalg.solve(S, nu))
+                Ka = np.linalg.solve(S, PHt[j:j + 2].T).T        # S symmetric
+                D = Ka @ PHt.T                                   # (2, N)
+                new_aa = C[j:j + 2, 3:] - D[:, j:j + 2]
+            if not (np.isfinite(D).all() and np.isfinite(d2)) or \
+                    min(new_aa[0, 0], new_aa[1, 1]) <= 0.0:
+                raise np.linalg.LinAlgError("consider update: landmark variance not positive")
+        except (np.linalg.LinAlgError, FloatingPointError) as e:
+            self._skip(1, e)
+            self.nis.append(math.nan)
+            self.nis_t.append(self.t)
+            return math.nan
+        x[j:j + 2] += Ka @ nu
+        # rows j, j+1 and columns j, j+1, each entry of the upper triangle once
+        P[:j, j] -= D[0, :j]
+        P[j, j:N] -= D[0, j:N]
+        P[:j, j + 1] -= D[1, :j]
+        P[j + 1, j + 1:N] -= D[1, j + 1:N]
+        self._lower_ok = False
+        self.nis.append(d2)
+        self.nis_t.append(self.t)
         return d2
 
     def _skip(self, nobs, err):
@@ -782,13 +890,55 @@ class EkfSlam:
 
     # ------------------------------------------------------------------ management
     def _manage(self, pairs, t):
-        k = self.settings.confirm_after
+        k = self.confirm_k
         if k <= 0 or self._n == 0:
             return
         n = self._n
-        stale = (self._seen[:n] < k) & (self._scan - self._born[:n] >= self.settings.confirm_window)
+        w = self.settings.confirm_window
+        stale = ((self._seen[:n] < k) & (self._scan - self._born[:n] >= w) if w > 0
+                 else np.zeros(n, bool))
+        if self.settings.provisional_update == "consider" and pairs:
+            stale |= self._duplicates([p[1] for p in pairs if self._seen[p[1]] == k], n)
         if stale.any():
             self.remove_landmarks(self._ids[:n][stale])
+
+    def _duplicates(self, slots, n):
+        """Landmarks confirmed in this scan that are the same point as an older
+        confirmed landmark (χ²(2) test on their difference at ``gate_prob``); shape
+        (n,) bool. Under the consider update they have not moved anything else, so
+        removing them is exact: a second copy of a tube made while the pose was
+        uncertain, then fed by that tube's sightings, goes instead of joining the map.
+        """
+        out = np.zeros(n, bool)
+        if not slots:
+            return out
+        k = self.confirm_k
+        P, x = self._P, self._x
+        for b in slots:
+            old = np.flatnonzero(self._seen[:n] >= k)
+            old = old[(old != b) & ((self._seen[old] > k) | (old < b))]
+            if old.size == 0:
+                continue
+            ib = 3 + 2 * b
+            Pbb = P[ib:ib + 2, ib:ib + 2]
+            ia = 3 + 2 * old
+            d = x[ib:ib + 2][None, :] - np.stack([x[ia], x[ia + 1]], 1)      # (m, 2)
+            C = np.empty((old.size, 2, 2))
+            for r, (a, i) in enumerate(zip(old.tolist(), ia.tolist())):
+                Paa = P[i:i + 2, i:i + 2]
+                Pab = P[i:i + 2, ib:ib + 2] if i < ib else P[ib:ib + 2, i:i + 2].T
+                # upper triangle: each 2×2 diagonal block's [1, 0] is its [0, 1]
+                C[r] = Paa + Pbb - Pab - Pab.T
+                C[r, 1, 0] = C[r, 0, 1] = (Paa[0, 1] + Pbb[0, 1] - Pab[0, 1] - Pab[1, 0])
+            det = C[:, 0, 0] * C[:, 1, 1] - C[:, 0, 1] ** 2
+            ok = det > 0
+            d2 = np.full(old.size, np.inf)
+            d2[ok] = (C[ok, 1, 1] * d[ok, 0] ** 2 - 2 * C[ok, 0, 1] * d[ok, 0] * d[ok, 1]
+                      + C[ok, 0, 0] * d[ok, 1] ** 2) / det[ok]
+            if d2.min() < self._gate:
+                out[b] = True
+                self.counts["duplicates"] += 1
+        return out
 
     def remove_landmarks(self, ids) -> int:
         """Delete landmarks by id (rows and columns of the state), O(N²).

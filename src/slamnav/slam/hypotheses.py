@@ -229,6 +229,18 @@ class HypothesisBank:
         logdet = np.log(S[:, 0, 0] * S[:, 1, 1] - S[:, 0, 1] * S[:, 1, 0]) + 2 * _LOG_2PI
         return rows, np.asarray(d2), logdet
 
+    @staticmethod
+    def _provisional(e):
+        """Per slot: is that landmark provisional under the consider update? Its
+        sightings then score as a new landmark's (``hypothesis_new_log_density``): a
+        landmark that has not moved the estimate earns no likelihood, else a
+        hypothesis gains by splitting one tube's sightings over two copies (the
+        better of two fits per sighting) and the bank fills with duplicates."""
+        s = e.settings
+        if s.provisional_update != "consider" or e.confirm_k <= 0:
+            return np.zeros(e._n, bool)
+        return e._seen[:e._n] < e.confirm_k
+
     def _could_branch(self, d2) -> bool:
         """Conservative: can any observation have an alternative (see the module doc)?"""
         if d2 is None:
@@ -257,13 +269,14 @@ class HypothesisBank:
             if maybe:
                 pres[rank] = e.copy()
             slot_of = dict(e._slot_of)
+            prov = self._provisional(e)
             dec = e.update(t, z)
             a = _slot_assignment(dec, slot_of)
             if self.keep_scans:
                 own[rank] = (decision_ids(dec, len(z)), e.pose_view.copy())
 
-            def term(r, slot):
-                if slot >= 0:
+            def term(r, slot, prov=prov):
+                if slot >= 0 and not prov[slot]:
                     return -0.5 * (float(d2[r, slot]) + float(logdet[slot]))
                 return self.log_new
 
