@@ -35,10 +35,16 @@ def _seen(ekf, pts, rng, noise=True):
     return z
 
 
+def _predict(t, *filters):
+    """The same odometry step (0.1 m ahead, 0.03 rad left) for every filter."""
+    odo = Odom(t=t, delta=np.array([0.1, 0.0, 0.03]), cov=np.diag([1e-4, 1e-4, 1e-4]))
+    for f in filters:
+        f.predict(odo)
+
+
 def _drive(ekf, rng, L, steps=12):
     for k in range(steps):
-        ekf.predict(Odom(t=0.1 * (k + 1), delta=np.array([0.1, 0.0, 0.03]),
-                         cov=np.diag([1e-4, 1e-4, 1e-4])))
+        _predict(0.1 * (k + 1), ekf)
         ekf.update(0.1 * (k + 1), _seen(ekf, L, rng))
 
 
@@ -87,9 +93,7 @@ def test_a_removed_provisional_landmark_leaves_no_trace():
     zs = []
     for k in range(4):                            # seen twice, then never again
         t = 0.4 + 0.1 * k
-        odo = Odom(t=t, delta=np.array([0.1, 0.0, 0.03]), cov=np.diag([1e-4] * 3))
-        a.predict(odo)
-        b.predict(odo)
+        _predict(t, a, b)
         z = _seen(a, L, rng)
         zs.append(z)
         za = np.vstack([z, _seen(a, ghost, rng)]) if k < 2 else z
@@ -107,9 +111,7 @@ def test_a_removed_provisional_landmark_leaves_no_trace():
     d = c.copy()
     for k in range(4):
         t = 0.4 + 0.1 * k
-        odo = Odom(t=t, delta=np.array([0.1, 0.0, 0.03]), cov=np.diag([1e-4] * 3))
-        c.predict(odo)
-        d.predict(odo)
+        _predict(t, c, d)
         z = zs[k]
         c.update(t, np.vstack([z, _seen(c, ghost, rng)]) if k < 2 else z)
         d.update(t, z)
@@ -140,9 +142,7 @@ def test_a_duplicate_is_removed_at_confirmation_without_a_trace():
     b = a.copy()
     for k in range(3):
         t = 0.7 + 0.1 * k
-        odo = Odom(t=t, delta=np.array([0.1, 0.0, 0.03]), cov=np.diag([1e-4] * 3))
-        a.predict(odo)
-        b.predict(odo)
+        _predict(t, a, b)
         z = _seen(a, L, rng)
         zz = np.vstack([z, z[:1] + rng.normal(0, [0.1, 0.02])])
         a.update(t, zz, assign=[0, 1, -1 if k == 0 else 2])    # a copy of landmark 0
