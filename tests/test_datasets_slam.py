@@ -48,9 +48,9 @@ def test_car_park_beacons_mapped():
 
 
 def test_a_datasets_own_association_default_is_kept(tmp_path):
-    """MRCLAM's unknown-association defaults (JCBB, tentative tracks, 8 hypotheses) reach
-    the filter from the CLI's path and from dataset studies; --known-ids and an explicit
-    association still win."""
+    """MRCLAM's unknown-association defaults (JCBB, tentative tracks, provisional
+    landmarks by the consider update, 8 hypotheses) reach the filter from the CLI's path
+    and from dataset studies; --known-ids and an explicit association still win."""
     import numpy as np
 
     from slamnav.datasets.mrclam_sim import write_mrclam_like
@@ -59,7 +59,8 @@ def test_a_datasets_own_association_default_is_kept(tmp_path):
     write_mrclam_like(tmp_path, np.random.default_rng(3), duration_s=60.0)
     ds = load_dataset("mrclam", tmp_path, robot=1)
     s = dataset_settings(ds)
-    assert (s.association, s.gate_prob, s.tentative_after, s.hypotheses) == ("jcbb", 0.95, 3, 8)
+    assert (s.association, s.gate_prob, s.tentative_after, s.hypotheses) == ("jcbb", 0.95, 2, 8)
+    assert (s.confirm_after, s.confirm_window, s.provisional_update) == (3, 0, "consider")
     assert dataset_settings(ds, known_ids=True).association == "known"
     nn = dataset_settings(ds, {"association": "nn"})
     assert nn.association == "nn" and nn.hypotheses == 8
