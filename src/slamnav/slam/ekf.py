@@ -708,15 +708,15 @@ class EkfSlam:
             d2 = np.empty(len(pairs))
             full = np.flatnonzero(~prov)
             if full.size:
-                d2[full] = self._fuse(z, [pairs[i] for i in full])
+                d2[full] = self._fuse(z, [pairs[i] for i in full], slots[full])
             for i in np.flatnonzero(prov).tolist():
                 d2[i] = self._consider_update(z[pairs[i][0]], int(pairs[i][1]))
             return d2
-        return self._fuse(z, pairs)
+        return self._fuse(z, pairs, slots)
 
-    def _fuse(self, z, pairs):
-        """The update of :meth:`_correct` for ``pairs`` (every state may move)."""
-        slots = np.fromiter((p[1] for p in pairs), dtype=np.int64, count=len(pairs))
+    def _fuse(self, z, pairs, slots):
+        """The update of :meth:`_correct` for ``pairs`` (their ``slots``; every state
+        may move)."""
         obs = [p[0] for p in pairs]
         zs = np.ascontiguousarray(z[obs])
         k = len(pairs)
