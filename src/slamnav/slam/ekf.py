@@ -546,7 +546,9 @@ class EkfSlam:
         zp, S, Hx, Hm, d2 = self._kb.gate_all(self._x, self._P, self._n, self.R,
                                               self._offset_arr, zz, self._xl)  # d2: (k, n)
         k = len(rows)
-        prov = self._provisional_slots()
+        prov = self.consider_mask()
+        if prov is not None and not prov.any():
+            prov = None
         if prov is not None:
             # confirmed landmarks first; provisional ones only get what is left over
             # (else a provisional copy takes a mapped tube's sighting, and its pose
@@ -570,14 +572,12 @@ class EkfSlam:
             if free.any():
                 sub = np.where(prov[None, :], d2_all, np.inf)
                 sub[~free] = np.inf
-                taken = set(assign[assign >= 0].tolist())
                 for r in np.argsort(sub.min(axis=1)).tolist():
                     if not free[r]:
                         continue
-                    c = int(np.argmin(sub[r]))
-                    if sub[r, c] < self._gate and c not in taken:
+                    c = int(np.argmin(sub[r]))      # a provisional slot: none is taken yet
+                    if sub[r, c] < self._gate:
                         assign[r] = c
-                        taken.add(c)
                         sub[:, c] = np.inf
             d2 = d2_all
         al = assign.tolist()
@@ -663,13 +663,12 @@ class EkfSlam:
                     self.settings.gate_prob, cand, self.settings.jcbb_max_nodes,
                     compiled=compiled)
 
-    def _provisional_slots(self):
-        """Consider mode: bool mask of the provisional slots (None when off or none)."""
-        s = self.settings
-        if s.provisional_update != "consider" or self.confirm_k <= 0:
+    def consider_mask(self):
+        """Per slot, shape (n,) bool: provisional under the consider update (fused by
+        :meth:`_consider_update`); None when that update is off."""
+        if self.settings.provisional_update != "consider" or self.confirm_k <= 0:
             return None
-        m = self._seen[:self._n] < self.confirm_k
-        return m if m.any() else None
+        return self._seen[:self._n] < self.confirm_k
 
     def _take_id(self) -> int:
         while self._next_id in self._slot_of:
@@ -698,9 +697,8 @@ class EkfSlam:
         ``counts["updates_skipped"]`` / ``["obs_skipped"]`` and warns (NIS NaN).
         """
         slots = np.fromiter((p[1] for p in pairs), dtype=np.int64, count=len(pairs))
-        s = self.settings
-        prov = (self._seen[slots] < self.confirm_k
-                if s.provisional_update == "consider" and self.confirm_k > 0 else None)
+        mask = self.consider_mask()
+        prov = mask[slots] if mask is not None else None
         self._seen[slots] += 1      # sightings; a slot at most once per scan
         if prov is not None and prov.any():
             # confirmed landmarks first (they move the pose), then the provisional
@@ -758,28 +756,22 @@ class EkfSlam:
         self._flush()
         N = self.dim
         P, x = self._P, self._x
-        zp, S1, Hx, Hm = self._predict_obs(np.array([slot], dtype=np.int64))
-        S, Hx, Hm = S1[0], Hx[0], Hm[0]
+        sl = np.array([slot], dtype=np.int64)
+        zp, _, Hx, Hm = self._predict_obs(sl)
         nu = np.asarray(zi, float) - zp[0]
         nu[1] = wrap_angle(float(nu[1]))
         j = 3 + 2 * slot
-        # columns 0–2 and j, j+1 of P, read from the upper triangle
-        C = np.empty((N, 5))
-        Pr = np.triu(P[:3, :3])
-        C[:3, :3] = Pr + np.triu(Pr, 1).T
-        C[3:, :3] = P[:3, 3:N].T
-        for c, col in enumerate((j, j + 1)):
-            C[:col, 3 + c] = P[:col, col]
-            C[col:, 3 + c] = P[col, col:N]
-        PHt = C[:, :3] @ Hx.T + C[:, 3:] @ Hm.T                 # (N, 2)
+        # P Hᵀ (N, 2) and S from the upper triangle, as the full update reads them
+        PHt, S = self._kb.correct_prep_upper(P, N, sl, np.ascontiguousarray(Hx),
+                                             np.ascontiguousarray(Hm), self.R)
         try:
             with np.errstate(all="raise"):
                 d2 = float(nu @ np.linalg.solve(S, nu))
                 Ka = np.linalg.solve(S, PHt[j:j + 2].T).T        # S symmetric
                 D = Ka @ PHt.T                                   # (2, N)
-                new_aa = C[j:j + 2, 3:] - D[:, j:j + 2]
+                var = (P[j, j] - D[0, j], P[j + 1, j + 1] - D[1, j + 1])
             if not (np.isfinite(D).all() and np.isfinite(d2)) or \
-                    min(new_aa[0, 0], new_aa[1, 1]) <= 0.0:
+                    min(var) <= 0.0:
                 raise np.linalg.LinAlgError("consider update: landmark variance not positive")
         except (np.linalg.LinAlgError, FloatingPointError) as e:
             self._skip(1, e)
@@ -910,8 +902,25 @@ class EkfSlam:
         uncertain, then fed by that tube's sightings, goes instead of joining the map.
         """
         out = np.zeros(n, bool)
-        if not slots:
-            return out
+        k = self.confirm_k
+        P, x = self._P, self._x
+        for b in slots:
+            old = np.flatnonzero(self._seen[:n] >= k)
+            old = old[(old != b) & ((self._seen[old] > k) | (old < b))]
+            if old.size == 0:
+                continue
+            ia, ib = 3 + 2 * old, 3 + 2 * b
+            # Cov(m_b − m_a) = P_aa + P_bb − P_ab − P_abᵀ, read from the upper triangle
+            # (its 00, 11 and 01 + 10 entries do not depend on which block is first)
+            lo, hi = np.minimum(ia, ib), np.maximum(ia, ib)
+            sxx = P[ia, ia] + P[ib, ib] - 2 * P[lo, hi]
+            syy = P[ia + 1, ia + 1] + P[ib + 1, ib + 1] - 2 * P[lo + 1, hi + 1]
+            sxy = P[ia, ia + 1] + P[ib, ib + 1] - P[lo, hi + 1] - P[lo + 1, hi]
+            if (mahal2(sxx, sxy, syy, x[ib] - x[ia], x[ib + 1] - x[ia + 1])
+                    < self._gate).any():
+                out[b] = True
+                self.counts["duplicates"] += 1
+        return out
         k = self.confirm_k
         P, x = self._P, self._x
         for b in slots:
@@ -969,6 +978,15 @@ class EkfSlam:
         self._slot_of = {int(self._ids[s]): s for s in range(self._n)}
         self.counts["removed"] += len(drop)
         return len(drop)
+
+
+def mahal2(sxx, sxy, syy, ex, ey):
+    """d² of (ex, ey) under the 2×2 covariance [[sxx, sxy], [sxy, syy]], closed form
+    (elementwise over arrays); inf where the covariance is not positive definite."""
+    det = np.asarray(sxx * syy - sxy * sxy, float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        d2 = (syy * ex * ex - 2 * sxy * ex * ey + sxx * ey * ey) / det
+    return np.where(det > 0, d2, np.inf)
 
 
 def _joseph_gain(PHt, S):

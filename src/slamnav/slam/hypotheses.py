@@ -50,7 +50,7 @@ from typing import Iterable
 import numpy as np
 
 from ..geometry import wrap_angle
-from .ekf import EkfSlam, decision_ids
+from .ekf import EkfSlam, decision_ids, mahal2
 
 __all__ = ["HypothesisBank", "drive_bank"]
 
@@ -112,10 +112,7 @@ def _same_estimate(a: EkfSlam, b: EkfSlam, d2_max: float) -> bool:
         return True
     i = 3 + 2 * np.arange(n)
     # 2×2 marginals in closed form (P holds its upper triangle: see ekf's notes)
-    sxx, sxy, syy = P[i, i], P[i, i + 1], P[i + 1, i + 1]
-    ex, ey = dx[3::2], dx[4::2]
-    det = sxx * syy - sxy * sxy
-    d2 = (syy * ex * ex - 2 * sxy * ex * ey + sxx * ey * ey) / det
+    d2 = mahal2(P[i, i], P[i, i + 1], P[i + 1, i + 1], dx[3::2], dx[4::2])
     return bool(np.all(d2 <= d2_max))
 
 
@@ -229,18 +226,6 @@ class HypothesisBank:
         logdet = np.log(S[:, 0, 0] * S[:, 1, 1] - S[:, 0, 1] * S[:, 1, 0]) + 2 * _LOG_2PI
         return rows, np.asarray(d2), logdet
 
-    @staticmethod
-    def _provisional(e):
-        """Per slot: is that landmark provisional under the consider update? Its
-        sightings then score as a new landmark's (``hypothesis_new_log_density``): a
-        landmark that has not moved the estimate earns no likelihood, else a
-        hypothesis gains by splitting one tube's sightings over two copies (the
-        better of two fits per sighting) and the bank fills with duplicates."""
-        s = e.settings
-        if s.provisional_update != "consider" or e.confirm_k <= 0:
-            return np.zeros(e._n, bool)
-        return e._seen[:e._n] < e.confirm_k
-
     def _could_branch(self, d2) -> bool:
         """Conservative: can any observation have an alternative (see the module doc)?"""
         if d2 is None:
@@ -269,14 +254,18 @@ class HypothesisBank:
             if maybe:
                 pres[rank] = e.copy()
             slot_of = dict(e._slot_of)
-            prov = self._provisional(e)
+            # a sighting of a landmark provisional under the consider update scores as
+            # a new landmark's: it has not moved the estimate, and scored as a match a
+            # hypothesis gains by splitting one tube's sightings over two copies (the
+            # better of two fits per sighting) and the bank fills with duplicates
+            prov = e.consider_mask()
             dec = e.update(t, z)
             a = _slot_assignment(dec, slot_of)
             if self.keep_scans:
                 own[rank] = (decision_ids(dec, len(z)), e.pose_view.copy())
 
             def term(r, slot, prov=prov):
-                if slot >= 0 and not prov[slot]:
+                if slot >= 0 and (prov is None or not prov[slot]):
                     return -0.5 * (float(d2[r, slot]) + float(logdet[slot]))
                 return self.log_new
 
