@@ -921,33 +921,6 @@ class EkfSlam:
                 out[b] = True
                 self.counts["duplicates"] += 1
         return out
-        k = self.confirm_k
-        P, x = self._P, self._x
-        for b in slots:
-            old = np.flatnonzero(self._seen[:n] >= k)
-            old = old[(old != b) & ((self._seen[old] > k) | (old < b))]
-            if old.size == 0:
-                continue
-            ib = 3 + 2 * b
-            Pbb = P[ib:ib + 2, ib:ib + 2]
-            ia = 3 + 2 * old
-            d = x[ib:ib + 2][None, :] - np.stack([x[ia], x[ia + 1]], 1)      # (m, 2)
-            C = np.empty((old.size, 2, 2))
-            for r, (a, i) in enumerate(zip(old.tolist(), ia.tolist())):
-                Paa = P[i:i + 2, i:i + 2]
-                Pab = P[i:i + 2, ib:ib + 2] if i < ib else P[ib:ib + 2, i:i + 2].T
-                # upper triangle: each 2×2 diagonal block's [1, 0] is its [0, 1]
-                C[r] = Paa + Pbb - Pab - Pab.T
-                C[r, 1, 0] = C[r, 0, 1] = (Paa[0, 1] + Pbb[0, 1] - Pab[0, 1] - Pab[1, 0])
-            det = C[:, 0, 0] * C[:, 1, 1] - C[:, 0, 1] ** 2
-            ok = det > 0
-            d2 = np.full(old.size, np.inf)
-            d2[ok] = (C[ok, 1, 1] * d[ok, 0] ** 2 - 2 * C[ok, 0, 1] * d[ok, 0] * d[ok, 1]
-                      + C[ok, 0, 0] * d[ok, 1] ** 2) / det[ok]
-            if d2.min() < self._gate:
-                out[b] = True
-                self.counts["duplicates"] += 1
-        return out
 
     def remove_landmarks(self, ids) -> int:
         """Delete landmarks by id (rows and columns of the state), O(N²).
