@@ -177,7 +177,8 @@ def test_mrclam_other_dataset_layout(tmp_path):
             rows.append(f"{t[k]:.2f} {22 if n == 1 else 11} 2.0 0.1\n")  # the other robot
             rows.append(f"{t[k]:.2f} 99 2.0 0.1\n")                       # unknown barcode
         (tmp_path / f"Robot{n}_Measurement.dat").write_text("".join(rows))
-    ds = load_dataset("mrclam", tmp_path, robot=2, known_ids=True)
+    # these "ranges" are distances all around (no camera): as logged
+    ds = load_dataset("mrclam", tmp_path, robot=2, known_ids=True, range_is_depth=0)
     assert ds.counts["dropped_other_robots"] == ds.counts["dropped_unknown_barcodes"] == 20
     assert ds.counts["unknown_barcodes"] == [99]
     assert {r.id for r in ds.records if isinstance(r, Obs)} == {3, 4, 5}

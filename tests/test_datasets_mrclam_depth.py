@@ -30,15 +30,17 @@ def _obs(ds):
 
 
 def test_loader_converts_logged_depths_back_to_the_distances(tmp_path):
-    # a simulated recording whose ranges are rewritten as the camera's depths
-    write_mrclam_like(tmp_path, np.random.default_rng(5), duration_s=60.0, gross_frac=0.0)
+    # a simulated recording of distances, rewritten here as the camera's depths
+    write_mrclam_like(tmp_path, np.random.default_rng(5), duration_s=60.0, gross_frac=0.0,
+                      range_is_depth=0)
     f = tmp_path / "Robot1_Measurement.dat"
     m = np.loadtxt(f)
     dist = m[:, 2].copy()
     m[:, 2] = m[:, 2] * np.cos(m[:, 3])
     np.savetxt(f, m, fmt=["%.2f", "%d", "%.6f", "%.5f"])
-    _, r_as_logged, _ = _obs(load_dataset("mrclam", tmp_path, known_ids=True, **FIXED))
-    ds = load_dataset("mrclam", tmp_path, known_ids=True, range_is_depth=1, **FIXED)
+    _, r_as_logged, _ = _obs(load_dataset("mrclam", tmp_path, known_ids=True,
+                                          range_is_depth=0, **FIXED))
+    ds = load_dataset("mrclam", tmp_path, known_ids=True, **FIXED)      # the default
     t, r, b = _obs(ds)
     # each loaded sighting is a file row (same time and bearing): its distance is back
     want = {(round(tt, 2), round(bb, 5)): d for tt, bb, d in zip(m[:, 0], m[:, 3], dist)}
@@ -79,9 +81,9 @@ def test_dataset1_ranges_are_depths_against_vicon(robot):
     converted, it does not depend on the bearing (diagnosis against Vicon)."""
     folder = need("mrclam_dataset1")
     e0, b0 = _range_error_vs_bearing(load_dataset("mrclam", folder, robot=robot,
-                                                  known_ids=True, **FIXED))
+                                                  known_ids=True, range_is_depth=0, **FIXED))
     e1, b1 = _range_error_vs_bearing(load_dataset("mrclam", folder, robot=robot,
-                                                  known_ids=True, range_is_depth=1, **FIXED))
+                                                  known_ids=True, **FIXED))   # the default
     q0 = np.polyfit(b0, e0, 2)[0]
     q1 = np.polyfit(b1, e1, 2)[0]
     assert q0 < -1.0            # measured: -1.43 (m/rad²) as logged
@@ -89,3 +91,27 @@ def test_dataset1_ranges_are_depths_against_vicon(robot):
     centre, edge = np.abs(b1) < 0.1, np.abs(b1) > 0.4
     assert abs(np.median(e1[edge]) - np.median(e1[centre])) < 0.05
     assert np.std(e1) < 0.6 * np.std(e0)
+
+
+def test_simulated_camera_logs_depths_with_its_offset(tmp_path):
+    """The simulator's camera logs what MRCLAM's does, (distance + offset)·cos(bearing):
+    the loader's default conversion leaves the offset and no bearing dependence; as
+    logged the error falls off with the bearing like −r(1 − cos b)."""
+    write_mrclam_like(tmp_path, np.random.default_rng(2), duration_s=300.0, gross_frac=0.0,
+                      sigma_range_m=0.0, sigma_bearing_rad=0.0, range_offset_m=0.2)
+    errs = {}
+    for depth in (1, 0):
+        ds = load_dataset("mrclam", tmp_path, known_ids=True, range_is_depth=depth, **FIXED)
+        t, r, b = _obs(ds)
+        g = ds.truth
+        x, y = np.interp(t, g.t, g.xy[:, 0]), np.interp(t, g.t, g.xy[:, 1])
+        ids = np.array([o.id for o in ds.records if isinstance(o, Obs)])
+        lm = dict(zip(g.landmark_ids.tolist(), g.landmarks))
+        p = np.array([lm[i] for i in ids])
+        errs[depth] = (r - np.hypot(p[:, 0] - x, p[:, 1] - y), b)
+    e1, b1 = errs[1]
+    e0, b0 = errs[0]
+    assert len(e1) > 200 and np.max(np.abs(b1)) > 0.4
+    assert abs(np.median(e1) - 0.2) < 0.03           # the offset (2 % range noise)
+    assert abs(np.polyfit(b1, e1, 2)[0]) < 0.3
+    assert np.polyfit(b0, e0, 2)[0] < -1.0

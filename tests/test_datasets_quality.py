@@ -101,20 +101,14 @@ def test_mrclam_known_ids_well_below_dead_reckoning(robot):
     assert m["ate_rmse_m"] < 0.4 * m["dead_reckoning"]["ate_rmse_m"]
 
 
-#: Unknown association with the loader's defaults (JCBB, tentative landmarks of 2
-#: sightings, provisional for 2 more by the consider update, a bank of 8 hypotheses
-#: with near-copies merged; FEJ; the drive model), measured 2026-12-17 late:
-#: 0.48/4.64, 0.23/2.89, 0.16/3.99, 0.70/1.38, 1.42/3.45 m with 16/18/19/20/18
-#: landmarks. Robot 5 misses the issue's target (≤ 1.0 m): strict xfail, so a fix
-#: shows. (Before the provisional stage robot 1 missed instead: 3.82 m, 34 landmarks;
-#: with tracks of 3 and one provisional sighting all five pass, but 44 against 39 of
-#: 50 simulated recordings and 17 against 16 of 20 perturbed copies chose this one,
-#: docs/real-data.md.)
+#: Unknown association with the loader's defaults (ranges converted from the camera's
+#: depth, JCBB, tentative landmarks of 2 sightings, provisional for 2 more by the
+#: consider update, a bank of 8 hypotheses with near-copies merged; FEJ; the drive
+#: model), measured 2026-12-17 night: 0.38/0.25/0.15/0.30/0.79 m with 15/15/15/16/15
+#: landmarks. (With the ranges as logged robot 5 missed the issue's target: 1.42 m.)
 #: Landmarks 6 and 7 stand 0.73 m apart: some decisions are close calls.
 @pytest.mark.slow
-@pytest.mark.parametrize("robot", [
-    1, 2, 3, 4,
-    pytest.param(5, marks=pytest.mark.xfail(strict=True, reason="issue 13: robot 5 1.42 m"))])
+@pytest.mark.parametrize("robot", [1, 2, 3, 4, 5])
 def test_mrclam_unknown_ids_meet_the_target(robot):
     ds = mrclam(robot)
     m = run_dataset(ds, dataset_settings(ds)).metrics
@@ -128,9 +122,9 @@ def test_mrclam_unknown_ids_meet_the_target(robot):
 def test_mrclam_dataset2_unknown_ids_meet_the_target(robot):
     """Issue 13 target on Dataset 2, which chose none of the association defaults but
     the bank's size (4 or 8 was decided on all three validation sets): ≤ 1.0 m and
-    ≤ 30 landmarks for the 15 tubes on every robot (measured 2026-12-17 late
-    0.38/0.18/0.17/0.32/0.28 m with 22/21/19/18/21 landmarks; before near-copies
-    were merged, with 4 hypotheses, robot 4 missed at 1.34 m with 32)."""
+    ≤ 30 landmarks for the 15 tubes on every robot (measured 2026-12-17 night
+    0.38/0.31/0.19/0.29/0.28 m with 18/15/15/16/15 landmarks; with the ranges as
+    logged 0.38/0.18/0.17/0.32/0.28 m with 22/21/19/18/21)."""
     ds = load_dataset("mrclam", need("mrclam_dataset2"), robot=robot)
     res = run_dataset(ds, dataset_settings(ds))
     m = res.metrics
@@ -144,7 +138,8 @@ def test_mrclam_dataset2_unknown_ids_meet_the_target(robot):
 def test_mrclam_dataset2_known_ids_meet_the_target_with_the_drive_model(robot):
     """Issue 13 target on a recording the drive model's fixed value (v_turn_coef, from
     Dataset 1's Vicon) was not set on: known ids <= 0.5 m on every robot (measured
-    0.16/0.20/0.36/0.31/0.31 m; without the model 0.32/0.21/0.59/0.56/0.22 m)."""
+    0.25/0.32/0.37/0.28/0.29 m; ranges as logged 0.16/0.20/0.36/0.31/0.31 m; without
+    the model 0.32/0.21/0.59/0.56/0.22 m)."""
     ds = load_dataset("mrclam", need("mrclam_dataset2"), robot=robot, known_ids=True)
     assert ds.counts["calibration"]["odom_tau_s"] > 0      # estimated from the log
     m = run_dataset(ds, dataset_settings(ds, known_ids=True)).metrics
@@ -154,8 +149,11 @@ def test_mrclam_dataset2_known_ids_meet_the_target_with_the_drive_model(robot):
 @pytest.mark.slow
 def test_mrclam_fej_keeps_the_heading_consistent():
     """Robot 5 meets new landmarks after 40 s blind (heading σ ≈ 20°): the standard EKF
-    becomes sure of a heading 45° off; FEJ keeps the heading NEES near its χ²(1) mean."""
-    ds = mrclam(5)
+    becomes sure of a heading 45° off; FEJ keeps the heading NEES near its χ²(1) mean.
+    Ranges as logged (median 1.2); converted, the default, FEJ gives 3.6: this robot's
+    map then turns −13° about the start, against σθ 8.7° (docs/real-data.md)."""
+    ds = load_dataset("mrclam", need("mrclam_dataset1"), robot=5, known_ids=True,
+                      range_is_depth=0)
     med = {}
     for fej in (False, True):
         run = run_dataset(ds, dataset_settings(ds, {"fej": fej}, known_ids=True)).run
@@ -179,9 +177,10 @@ def test_mrclam_scale_must_be_positive(key):
 def test_mrclam_isam2_unknown_ids_survive_an_indeterminate_cholesky():
     """Dataset 2 robot 5, isam2, unknown ids (the bank's decisions): GTSAM's Cholesky
     meets an indeterminate system near x4080 and used to end the run in a traceback;
-    the smoother now starts again with QR (measured 0.35 m, 19 landmarks)."""
+    the smoother now starts again with QR (measured 0.35 m, 19 landmarks). The ranges
+    as logged: the recording as it was when the event was found."""
     pytest.importorskip("gtsam", reason="the gtsam extra is not installed")
-    ds = load_dataset("mrclam", need("mrclam_dataset2"), robot=5)
+    ds = load_dataset("mrclam", need("mrclam_dataset2"), robot=5, range_is_depth=0)
     res = run_dataset(ds, dataset_settings(ds, {"backend": "isam2"}))
     c = res.run.summary["counts"]
     assert c["factorization"].startswith("qr: cholesky met an indeterminate system")

@@ -66,7 +66,9 @@ DEFAULTS = {
     "v_turn_coef": 1.14,          # speed lost in turns, v·(1 - c·|ω|), s/rad; "auto" = from the log
     "erratum_tol_m": 0.5,         # sightings this close (median) count as "on" a landmark
     "fix_erratum": 1.0,           # 0 = report only
-    "range_is_depth": 0.0,        # 1 = convert the logged depth to distance (depth_to_range)
+    # the camera's "range" is a depth along its axis (a pinhole camera sees size ∝ 1/depth):
+    # 1 = convert it to distance (depth_to_range); 0 = use it as logged
+    "range_is_depth": 1.0,
 }
 
 #: Filter defaults (SlamSettings keys). Measured against Vicon in the data README:
@@ -137,12 +139,12 @@ def depth_to_range(depth, bearing):
     the logged value misses the distance by about −r(1 − cos b) on all ten robots of
     Datasets 1 and 2 (median +0.08..+0.18 m at |b| < 0.1, −0.16..−0.23 m at
     |b| > 0.4); z / cos(b) has no bearing dependence left and a spread of 0.03–0.09 m
-    instead of 0.12–0.17 m. Loader option ``range_is_depth=1`` applies it. Not the
-    default: converted, the ranges show a constant per-robot offset (+0.09 m robots 1,
-    3, 5; +0.17–0.20 m robots 2, 4, the same on both days) that the bearing error used
-    to cancel on average; the log gives no estimate of it yet, and converted but not
-    offset the known-ids runs are worse on 6 of 10 robots (docs/real-data.md,
-    "Covariances on real data").
+    instead of 0.12–0.17 m. The loader applies it by default (``range_is_depth=1``;
+    0 keeps the logged value): it is the camera's geometry, not a fit. Converted, the
+    ranges still show a constant per-robot offset (+0.09 m robots 1, 3, 5; +0.17–0.20 m
+    robots 2, 4, the same on both days) that the bearing error used to cancel on
+    average; the log gives no estimate of it yet (docs/real-data.md, "Ranges are
+    camera depths: the default since 2026-12-17, night").
 
     Parameters
     ----------

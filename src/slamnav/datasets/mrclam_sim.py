@@ -11,7 +11,9 @@ at ``omega_scale`` × the commanded turn rate and ``v_scale`` × the commanded s
 noise), ``odom_lag_s`` after the command's stamp, through a first-order response with
 time constant ``drive_tau_s``, losing ``v_turn_coef`` · |ω| of its speed in turns (as
 MRCLAM's robots do), none of which the file says. Range noise is heavy-tailed: Gaussian
-plus a fraction ``gross_frac`` of gross errors (uniform ±``gross_m``).
+plus a fraction ``gross_frac`` of gross errors (uniform ±``gross_m``). With
+``range_is_depth`` the logged "range" is the depth along the camera axis, as MRCLAM's
+camera logs it, and ``range_offset_m`` is a constant range error of the camera.
 """
 
 from __future__ import annotations
@@ -51,13 +53,20 @@ SIM_DEFAULTS = {
     "odom_lag_s": 0.0,           # a command acts this long after its time stamp
     "drive_tau_s": 0.0,          # first-order response of the drive to the commands
     "v_turn_coef": 0.0,          # speed lost in turns: v·max(0, 1 - c·|ω|)
+    # 1 = log the depth along the camera axis, distance × cos(bearing), as MRCLAM's
+    # camera does (a range from the barcode's apparent size); 0 = the distance
+    "range_is_depth": 1.0,
+    # the camera's constant range error (its size calibration), added to the distance
+    "range_offset_m": 0.0,
 }
 
 #: Options drawn per seed in the simulated study (``benchmarks/bench_mrclam_sim.py``,
 #: ``slamnav sweep --kind mrclam-sim``): key -> (low, high) of a uniform draw
 STUDY_DRAWS = {"omega_scale": (0.75, 1.12), "v_scale": (0.9, 1.1), "odom_lag_s": (0.0, 0.4),
                # drive response and speed lost in turns, around what MRCLAM's robots show
-               "drive_tau_s": (0.0, 0.5), "v_turn_coef": (0.9, 1.4)}
+               "drive_tau_s": (0.0, 0.5), "v_turn_coef": (0.9, 1.4),
+               # the camera's range offset: MRCLAM's robots show +0.09..+0.22 m
+               "range_offset_m": (0.0, 0.25)}
 
 _DT = 0.02
 
@@ -195,6 +204,9 @@ def write_mrclam_like(folder, rng: np.random.Generator, **options) -> dict:
             if rng.random() < o["gross_frac"]:
                 z_r = rng_true + rng.uniform(-o["gross_m"], o["gross_m"])
                 counts["gross"] += 1
+            z_r += o["range_offset_m"]
+            if o["range_is_depth"]:
+                z_r *= math.cos(b)
             z_r = max(z_r, 0.3)
             z_b = wrap_angle(b + o["sigma_bearing_rad"] * rng.standard_normal())
             rows.append((t[k], barcode[s], z_r, z_b))
