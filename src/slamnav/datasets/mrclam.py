@@ -90,8 +90,11 @@ AUTO_KEYS = ("v_scale", "omega_scale", "odom_lag_s", "odom_tau_s", "v_turn_coef"
 #: seconds (one wrong match then bends the map; the bank keeps the runner-up alive), and
 #: the map is anchored by the start's first sightings (the earlier they count, the less
 #: it turns). Measured on Datasets 1 and 2, their perturbed copies and 50 simulated
-#: recordings (docs/real-data.md): 9, 17 and 44 within target, against 9, 17 and 39
-#: with tracks of 3 and no provisional stage. Ignored with known ids.
+#: recordings (docs/real-data.md), with the ranges as logged: 9, 17 and 44 within
+#: target, against 9, 17 and 39 with tracks of 3 and no provisional stage; with the
+#: ranges converted from depths (the default since): 10, 19 and 34 of a harder
+#: simulated study (a depth camera with an unknown offset; as logged 22). Ignored with
+#: known ids.
 SLAM_DEFAULTS = {"sigma_range_m": 0.15, "sigma_bearing_rad": 0.035, "fej": True,
                  "association": "jcbb", "gate_prob": 0.95, "tentative_after": 2,
                  "confirm_after": 3, "confirm_window": 0, "provisional_update": "consider",
