@@ -99,18 +99,11 @@ def test_simulated_camera_logs_depths_with_its_offset(tmp_path):
     logged the error falls off with the bearing like −r(1 − cos b)."""
     write_mrclam_like(tmp_path, np.random.default_rng(2), duration_s=300.0, gross_frac=0.0,
                       sigma_range_m=0.0, sigma_bearing_rad=0.0, range_offset_m=0.2)
-    errs = {}
-    for depth in (1, 0):
-        ds = load_dataset("mrclam", tmp_path, known_ids=True, range_is_depth=depth, **FIXED)
-        t, r, b = _obs(ds)
-        g = ds.truth
-        x, y = np.interp(t, g.t, g.xy[:, 0]), np.interp(t, g.t, g.xy[:, 1])
-        ids = np.array([o.id for o in ds.records if isinstance(o, Obs)])
-        lm = dict(zip(g.landmark_ids.tolist(), g.landmarks))
-        p = np.array([lm[i] for i in ids])
-        errs[depth] = (r - np.hypot(p[:, 0] - x, p[:, 1] - y), b)
-    e1, b1 = errs[1]
-    e0, b0 = errs[0]
+    # no gross errors here: the helper's inlier cut keeps every sighting
+    e1, b1 = _range_error_vs_bearing(load_dataset("mrclam", tmp_path, known_ids=True,
+                                                  **FIXED))
+    e0, b0 = _range_error_vs_bearing(load_dataset("mrclam", tmp_path, known_ids=True,
+                                                  range_is_depth=0, **FIXED))
     assert len(e1) > 200 and np.max(np.abs(b1)) > 0.4
     assert abs(np.median(e1) - 0.2) < 0.03           # the offset (2 % range noise)
     assert abs(np.polyfit(b1, e1, 2)[0]) < 0.3
