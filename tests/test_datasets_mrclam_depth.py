@@ -60,6 +60,9 @@ def test_range_is_depth_rejects_a_non_number(tmp_path):
     for k in ("range_is_depth", "fix_erratum"):         # switches: 0 or 1
         with pytest.raises(InputError, match="must be 0 or 1"):
             load_dataset("mrclam", tmp_path, **{k: 2}, **FIXED)
+    for bad in (2.0, float("nan"), float("inf")):
+        with pytest.raises(InputError, match="range_offset_m"):
+            load_dataset("mrclam", tmp_path, range_offset_m=bad, **FIXED)
 
 
 def _range_error_vs_bearing(ds):
@@ -106,5 +109,10 @@ def test_simulated_camera_logs_depths_with_its_offset(tmp_path):
                                                   range_is_depth=0, **FIXED))
     assert len(e1) > 200 and np.max(np.abs(b1)) > 0.4
     assert abs(np.median(e1) - 0.2) < 0.03           # the offset (2 % range noise)
+    # a camera calibration the user knows: subtracted after the conversion
+    ds = load_dataset("mrclam", tmp_path, known_ids=True, range_offset_m=0.2, **FIXED)
+    e2, _ = _range_error_vs_bearing(ds)
+    assert abs(np.median(e2)) < 0.03
+    assert any("range offset 0.2 m subtracted" in n for n in ds.notes)
     assert abs(np.polyfit(b1, e1, 2)[0]) < 0.3
     assert np.polyfit(b0, e0, 2)[0] < -1.0

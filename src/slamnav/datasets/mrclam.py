@@ -69,6 +69,9 @@ DEFAULTS = {
     # the camera's "range" is a depth along its axis (a pinhole camera sees size ∝ 1/depth):
     # 1 = convert it to distance (depth_to_range); 0 = use it as logged
     "range_is_depth": 1.0,
+    # the camera's constant range error, m, subtracted from every range (after the
+    # conversion): a calibration the user knows; 0 = none (the log does not give it)
+    "range_offset_m": 0.0,
 }
 
 #: Filter defaults (SlamSettings keys). Measured against Vicon in the data README:
@@ -303,6 +306,9 @@ def load(path, *, robot: int = 1, known_ids: bool = False, **options) -> Dataset
     for k in ("fix_erratum", "range_is_depth"):        # switches
         if opts[k] not in (0, 1):
             raise InputError(f"must be 0 or 1 (got {opts[k]!r})", key=k)
+    if not -1.0 <= opts["range_offset_m"] <= 1.0:
+        raise InputError(f"must be in [-1, 1] m (got {opts['range_offset_m']!r})",
+                         key="range_offset_m")
     folder = need_folder(path)
     robots = robots_in(folder)
     if not robots:
@@ -326,6 +332,11 @@ def load(path, *, robot: int = 1, known_ids: bool = False, **options) -> Dataset
                        "distance, depth / cos(bearing) (range_is_depth=1)"]
     else:
         notes_depth = []
+    if opts["range_offset_m"]:
+        for _, mea_n, _ in data.values():
+            mea_n[:, 2] -= opts["range_offset_m"]      # a range now <= 0 is dropped below
+        notes_depth.append(f"ranges: the camera's range offset {opts['range_offset_m']:g} m "
+                           "subtracted (range_offset_m)")
     # erratum check over every robot's landmark sightings
     sightings: dict[int, list] = {}
     for n, (_, mea, gt) in data.items():
