@@ -188,6 +188,10 @@ def test_noise_factor_is_an_axis_and_recorded(rec, tmp_path):
     (["--kind", "mrclam-sim", "--set", "sim.duration_s=0"], "sim.duration_s: bad value 0"),
     (["--kind", "mrclam-sim", "--set", "sim.room=[[15,-1]]"], "sim.room: bad value"),
     (["--kind", "mrclam-sim", "--set", "draw.v_scale=[[1.1,0.9]]"], "draw.v_scale: expected"),
+    (["--kind", "mrclam-sim", "--set", "sim.range_is_depth=0.5"],
+     "sim.range_is_depth: bad value 0.5 (expected 0 or 1)"),
+    (["--kind", "mrclam-sim", "--set", "draw.range_is_depth=[[0,1]]"],
+     "draw.range_is_depth: unknown key"),
 ])
 def test_bad_input_is_one_line_and_exit_2(rec, tmp_path, capsys, args, where):
     args = [a.replace("{rec}", str(rec)) for a in args]

@@ -208,9 +208,16 @@ def _number(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
 
+#: ``[sim]`` keys that are switches: 0 or 1, never drawn
+_SIM_SWITCHES = ("range_is_depth",)
+
+
 def _check_sim_value(key: str, v, default, path) -> None:
-    """A ``[sim]`` value: a number >= 0 (> 0 for the duration), or [width, height] > 0."""
-    if isinstance(default, tuple):
+    """A ``[sim]`` value: a number >= 0 (> 0 for the duration), 0 or 1 for a switch, or
+    [width, height] > 0."""
+    if key in _SIM_SWITCHES:
+        ok, want = _number(v) and v in (0, 1), "0 or 1"
+    elif isinstance(default, tuple):
         ok, want = (isinstance(v, (list, tuple)) and len(v) == 2
                     and all(_number(x) and x > 0 for x in v)), "[width, height] in m, > 0"
     elif key == "duration_s":
@@ -280,9 +287,11 @@ def study_from_spec(data: Mapping, kind: str, path: str | None = None) -> Datase
         draw_given = _table(data, "draw", path)
         draw = {k: tuple(v) for k, v in STUDY_DRAWS.items() if k not in sim_given}
         for k, v in draw_given.items():
-            if k not in SIM_DEFAULTS or isinstance(SIM_DEFAULTS[k], tuple):
+            if k not in SIM_DEFAULTS or isinstance(SIM_DEFAULTS[k], tuple) \
+                    or k in _SIM_SWITCHES:
                 raise _unknown(f"draw.{k}", [n for n, d in SIM_DEFAULTS.items()
-                                             if not isinstance(d, tuple)], path)
+                                             if not isinstance(d, tuple)
+                                             and n not in _SIM_SWITCHES], path)
             if k in sim_given:
                 raise ConfigError("both fixed in [sim] and drawn", path=path, key=f"draw.{k}")
             if not (isinstance(v, (list, tuple)) and len(v) == 2
