@@ -109,10 +109,10 @@ def test_simulated_camera_logs_depths_with_its_offset(tmp_path):
                                                   range_is_depth=0, **FIXED))
     assert len(e1) > 200 and np.max(np.abs(b1)) > 0.4
     assert abs(np.median(e1) - 0.2) < 0.03           # the offset (2 % range noise)
+    assert abs(np.polyfit(b1, e1, 2)[0]) < 0.3
+    assert np.polyfit(b0, e0, 2)[0] < -1.0
     # a camera calibration the user knows: subtracted after the conversion
     ds = load_dataset("mrclam", tmp_path, known_ids=True, range_offset_m=0.2, **FIXED)
     e2, _ = _range_error_vs_bearing(ds)
     assert abs(np.median(e2)) < 0.03
     assert any("range offset 0.2 m subtracted" in n for n in ds.notes)
-    assert abs(np.polyfit(b1, e1, 2)[0]) < 0.3
-    assert np.polyfit(b0, e0, 2)[0] < -1.0

@@ -150,7 +150,7 @@ def depth_to_range(depth, bearing):
     ranges still show a constant per-robot offset (+0.09 m robots 1, 3, 5; +0.17–0.20 m
     robots 2, 4, the same on both days) that the bearing error used to cancel on
     average; the log gives no estimate of it yet (docs/real-data.md, "Ranges are
-    camera depths: the default since 2026-12-17, night").
+    camera depths"; loader option ``range_offset_m`` for an offset the user knows).
 
     Parameters
     ----------
@@ -323,20 +323,20 @@ def load(path, *, robot: int = 1, known_ids: bool = False, **options) -> Dataset
     robot_subjects = set(s for s in b2s.values() if s not in lm_set)
 
     data = {n: _read_robot(folder, n) for n in robots}
-    if opts["range_is_depth"]:
-        for _, mea_n, _ in data.values():
+    b_off = opts["range_offset_m"]
+    for _, mea_n, _ in data.values():
+        if opts["range_is_depth"]:
             # a depth at |bearing| >= 90° is no camera sighting: left for the check below
             front = np.abs(mea_n[:, 3]) < np.pi / 2
             mea_n[front, 2] = depth_to_range(mea_n[front, 2], mea_n[front, 3])
-        notes_depth = ["ranges: the logged depth along the camera axis converted to "
-                       "distance, depth / cos(bearing) (range_is_depth=1)"]
-    else:
-        notes_depth = []
-    if opts["range_offset_m"]:
-        for _, mea_n, _ in data.values():
-            mea_n[:, 2] -= opts["range_offset_m"]      # a range now <= 0 is dropped below
-        notes_depth.append(f"ranges: the camera's range offset {opts['range_offset_m']:g} m "
-                           "subtracted (range_offset_m)")
+        mea_n[:, 2] -= b_off                   # a range now <= 0 is dropped below
+    notes_depth = []
+    if opts["range_is_depth"]:
+        notes_depth.append("ranges: the logged depth along the camera axis converted to "
+                           "distance, depth / cos(bearing) (range_is_depth=1)")
+    if b_off:
+        notes_depth.append(f"ranges: the camera's range offset {b_off:g} m subtracted "
+                           "(range_offset_m)")
     # erratum check over every robot's landmark sightings
     sightings: dict[int, list] = {}
     for n, (_, mea, gt) in data.items():
