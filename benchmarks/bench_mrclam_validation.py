@@ -124,8 +124,8 @@ def main(argv=None):
     overrides = {k: _value(v) for k, v in _kv(a.set).items()}
     modes = [m for m in (True, False) if a.only is None or (a.only == "known") == m]
     print("| recording | robot | association | ATE, m | aligned ATE, m | DR ATE, m | landmarks |"
-          " pose NEES median | in 95 % band | ω scale | v scale | s |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+          " pose NEES median | in 95 % band | ω scale | v scale | range bias, m | s |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     rows = []
     for folder, label, pert in runs:
         robots = robots_in(folder) if a.robots is None else [int(r) for r in
@@ -147,7 +147,8 @@ def main(argv=None):
                       f"{_f(row['dead_reckoning.ate_rmse_m'])} | {row['landmarks_mapped']} | "
                       f"{_f(row['pose_nees_median'])} | {_f(row['pose_nees_in_band'])} | "
                       f"{row.get('calibration.omega_scale', '-')} | "
-                      f"{row.get('calibration.v_scale', '-')} | {row['wall_s']:.1f} |")
+                      f"{row.get('calibration.v_scale', '-')} | "
+                      f"{_f(row.get('range_bias_m'), '+.3f')} | {row['wall_s']:.1f} |")
                 sys.stdout.flush()
     if a.json:
         Path(a.json).write_text(json.dumps(rows, indent=1, default=str))

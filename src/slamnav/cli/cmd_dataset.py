@@ -81,6 +81,12 @@ def command(name, path, out, robot, known_ids, association, sigma_range, sigma_b
                  f"{dr['ate_aligned_rmse_m']:.2f} m)")
     if m.get("map_rmse_m") is not None:
         line += f"; map RMSE {m['map_rmse_m']:.2f} m ({m['landmarks_matched']} matched)"
+    rb = res.run.summary.get("range_bias") if res.run.summary else None
+    if rb is not None:
+        line += f"; range bias {rb['estimate_m']:+.3f} ± {rb['std_m']:.3f} m"
+        if rb["beyond_prior"]:
+            line += (f" (beyond 2σ of its prior {rb['prior_std_m']:g} m: the calibration ran"
+                     " away, do not trust this run's covariances)")
     line += (f"; SLAM {m['slam_wall_s']:.1f} s (CPU {m['slam_cpu_s']:.1f} s), total "
              f"{m['total_wall_s']:.1f} s -> {out}")
     if not quiet:

@@ -185,6 +185,11 @@ class SlamSettings(Settings):
         Start pose standard deviations, m and rad (0 = the map frame is the start pose).
     min_range_m : float
         Observations closer than this are ignored (degenerate for the bearing).
+    range_bias_std_m : float
+        Prior σ (m) of a constant range bias b estimated as a state with the pose and
+        the map (self-calibration: every range is read as distance + b, prior mean 0;
+        :mod:`slamnav.slam.kernels.range_bias`). 0 = no such state (the default);
+        the estimate is in ``summary.json`` (``range_bias``). EKF only.
     initial_capacity : int
         Landmarks the covariance buffer holds before it grows (doubling).
     backend : {"ekf", "isam2", "batch"}
@@ -234,6 +239,7 @@ class SlamSettings(Settings):
     initial_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
     initial_pose_std: tuple[float, float, float] = (0.0, 0.0, 0.0)
     min_range_m: float = Field(1e-3, ge=0)
+    range_bias_std_m: float = Field(0.0, ge=0, le=10)
     initial_capacity: int = Field(64, ge=1)
     backend: Literal["ekf", "isam2", "batch"] = "ekf"
     smoother: SmootherSettings = SmootherSettings()

@@ -96,12 +96,17 @@ AUTO_KEYS = ("v_scale", "omega_scale", "odom_lag_s", "odom_tau_s", "v_turn_coef"
 #: recordings (docs/real-data.md), with the ranges as logged: 9, 17 and 44 within
 #: target, against 9, 17 and 39 with tracks of 3 and no provisional stage; with the
 #: ranges converted from depths (the default since): 10, 19 and 34 of a harder
-#: simulated study (a depth camera with an unknown offset; as logged 22). Ignored with
-#: known ids.
+#: simulated study (a depth camera with an unknown offset; as logged 22); with the
+#: range bias below, 10, 19 and 41. Ignored with known ids.
+#: Range bias (known and unknown ids): the camera's range comes from the barcode's
+#: apparent size, so a focal length or barcode size slightly off makes every range a
+#: few centimetres to decimetres long (+0.09…+0.22 m on the ten robots against Vicon,
+#: a diagnosis); the filter estimates it from the log as a state, prior σ 0.3 m (a
+#: calibration known to no better than that; docs/real-data.md, "A range-bias state").
 SLAM_DEFAULTS = {"sigma_range_m": 0.15, "sigma_bearing_rad": 0.035, "fej": True,
                  "association": "jcbb", "gate_prob": 0.95, "tentative_after": 2,
                  "confirm_after": 3, "confirm_window": 0, "provisional_update": "consider",
-                 "hypotheses": 8}
+                 "hypotheses": 8, "range_bias_std_m": 0.3}
 
 
 def robots_in(folder) -> list[int]:

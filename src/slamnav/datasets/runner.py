@@ -136,6 +136,11 @@ def run_dataset(ds: Dataset, settings: SlamSettings, *, progress=None,
                    filter_counts={k: (int(v) if isinstance(v, (int, np.integer)) else v)
                                   for k, v in run.counts.items()},
                    loader=ds.report())
+    rb = run.summary.get("range_bias") if run.summary else None
+    if rb is not None:      # the range bias estimated from the log (range_bias_std_m)
+        metrics["range_bias_m"] = float(rb["estimate_m"])
+        metrics["range_bias_std_m"] = float(rb["std_m"])
+        metrics["range_bias_beyond_prior"] = bool(rb["beyond_prior"])
     return DatasetRun(ds, settings, run, metrics, dr_t, dr_p)
 
 

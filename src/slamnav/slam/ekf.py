@@ -38,6 +38,7 @@ from ..models.motion import odometry_step
 from ..models.noise import odometry_cov
 from ..types import Odom
 from . import kernels as _kern
+from .kernels import range_bias as _rb
 from .association import jcbb, jcbb_scan, nearest_neighbour
 from .tracks import TentativeTracks
 
@@ -166,7 +167,10 @@ class EkfSlam:
         self._gate = s.gate_d2
         self._gate2 = s.new_gate_d2
         self._noise = s.odometry_noise.model_dump()
-        cap = 3 + 2 * s.initial_capacity
+        # range bias b (self-calibration, ``range_bias_std_m``): one more state, kept
+        # last (index 3 + 2n), so the landmark layout and the kernels stay as they are
+        self._nb = 1 if s.range_bias_std_m > 0 else 0
+        cap = 3 + 2 * s.initial_capacity + self._nb
         self._x = np.zeros(cap)
         self._P = np.zeros((cap, cap))
         # FEJ: landmark positions the Jacobians are taken at (their first estimates),
@@ -176,6 +180,8 @@ class EkfSlam:
         self._x[:3] = s.initial_pose
         self._x[2] = wrap_angle(self._x[2])
         self._P[:3, :3] = np.diag(np.square(s.initial_pose_std))
+        if self._nb:
+            self._P[3, 3] = s.range_bias_std_m ** 2
         self._n = 0
         self._ids = np.zeros(s.initial_capacity, dtype=np.int64)
         self._seen = np.zeros(s.initial_capacity, dtype=np.int64)   # sightings
@@ -246,8 +252,30 @@ class EkfSlam:
 
     @property
     def dim(self) -> int:
-        """State dimension 3 + 2n."""
+        """State dimension 3 + 2n (the pose and the map; a range bias state is not in
+        it: see :attr:`range_bias`)."""
         return 3 + 2 * self._n
+
+    @property
+    def _N(self) -> int:
+        """Active block of the buffers: 3 + 2n, plus 1 with a range-bias state."""
+        return 3 + 2 * self._n + self._nb
+
+    @property
+    def _jb(self) -> int:
+        """Index of the range bias (valid with ``range_bias_std_m`` > 0)."""
+        return 3 + 2 * self._n
+
+    @property
+    def range_bias(self) -> tuple[float, float] | None:
+        """The range-bias estimate (b, σ_b) in m, or None without that state.
+
+        Every range is read as distance + b (``range_bias_std_m`` > 0: b is a state,
+        estimated with the map and the pose from the sightings alone)."""
+        if not self._nb:
+            return None
+        jb = self._jb
+        return float(self._x[jb]), math.sqrt(max(float(self._P[jb, jb]), 0.0))
 
     @property
     def pose(self) -> np.ndarray:
@@ -381,7 +409,7 @@ class EkfSlam:
         r12 = s * q02 + c * q12
         Pr[:] = ((n00 + r00, n01 + r01, n02 + r02), (n01 + r01, n11 + r11, n12 + r12),
                  (n02 + r02, n12 + r12, p22 + q22))
-        if self._n:
+        if self._n or self._nb:
             self._ab[0] += ua
             self._ab[1] += ub
             self._dirty = True
@@ -408,8 +436,8 @@ class EkfSlam:
         Pr = P[:3, :3]
         Pr[:] = G @ Pr @ G.T + np.asarray(Q, float)
         Pr[:] = 0.5 * (Pr + Pr.T)
-        N = self.dim
-        if self._n:
+        N = self._N
+        if N > 3:
             blk = G @ P[:3, 3:N]
             P[:3, 3:N] = blk
             P[3:N, :3] = blk.T
@@ -420,7 +448,7 @@ class EkfSlam:
         if not self._dirty:
             return
         a, b = self._ab
-        self._kb.flush_cross(self._P, self.dim, a, b)
+        self._kb.flush_cross(self._P, self._N, a, b)
         self._ab = [0.0, 0.0]
         self._dirty = False
         self._lower_ok = False      # columns 0, 1 below the robot block: not written
@@ -428,7 +456,7 @@ class EkfSlam:
     def _mirror(self):
         """Make the lower triangle of P equal the upper one again, O(N²)."""
         if not self._lower_ok:
-            self._kb.mirror_upper(self._P, self.dim)
+            self._kb.mirror_upper(self._P, self._N)
             self._lower_ok = True
 
     # ------------------------------------------------------------------ update
@@ -504,7 +532,10 @@ class EkfSlam:
         self._next_id = min(self._next_id, first)      # ids only for promoted tracks
         out = []
         for i, _ in new:
-            if self._tracks.offer(self.t, self._x[:3], self._P[:3, :3], z[i], self.R,
+            zi = z[i]
+            if self._nb:        # the track sees distances: the bias taken out
+                zi = np.array([zi[0] - self._x[self._jb], zi[1]])
+            if self._tracks.offer(self.t, self._x[:3], self._P[:3, :3], zi, self.R,
                                   self._offset_arr):
                 out.append((i, self._take_id()))
             else:
@@ -543,8 +574,7 @@ class EkfSlam:
                 new.append((int(i), self._take_id()))
             return [], new
         zz = np.ascontiguousarray(z[rows])
-        zp, S, Hx, Hm, d2 = self._kb.gate_all(self._x, self._P, self._n, self.R,
-                                              self._offset_arr, zz, self._xl)  # d2: (k, n)
+        zp, S, Hx, Hm, d2 = self._gate_all(zz)                      # d2: (k, n)
         k = len(rows)
         prov = self.consider_mask()
         if prov is not None and not prov.any():
@@ -613,8 +643,7 @@ class EkfSlam:
     def _associate_forced(self, z, rows, forced, decisions):
         """The pairs and new landmarks of a given decision per observation."""
         pairs, new = [], []
-        d2 = (self._kb.gate_all(self._x, self._P, self._n, self.R, self._offset_arr,
-                                np.ascontiguousarray(z[rows]), self._xl)[4]
+        d2 = (self._gate_all(np.ascontiguousarray(z[rows]))[4]
               if self._n and rows.size else None)
         for r, i in enumerate(rows.tolist()):
             a = int(forced[i])
@@ -650,15 +679,18 @@ class EkfSlam:
         compiled = self._kb.compiled
         out = jcbb_scan(zz, zp, d2, Hx, Hm, self._P, self.R, self._gate,
                         self.settings.gate_prob, self.settings.jcbb_max_nodes,
-                        compiled=compiled) if compiled else None
+                        compiled=compiled) if compiled and not self._nb else None
         if out is not None:
             return out
         cand = np.flatnonzero((d2 < self._gate).any(axis=0))
         if cand.size == 0:
             return np.full(zz.shape[0], -1)
         # joint covariance of the predicted measurements of the candidates: C = H P Hᵀ
-        C = self._kb.joint_cov(self._P, cand, np.ascontiguousarray(Hx[cand]),
-                               np.ascontiguousarray(Hm[cand]))
+        if self._nb:
+            C = _rb.joint_cov_rb(self._P, cand, Hx[cand], Hm[cand], self._jb)
+        else:
+            C = self._kb.joint_cov(self._P, cand, np.ascontiguousarray(Hx[cand]),
+                                   np.ascontiguousarray(Hm[cand]))
         return jcbb(zz, zp[cand], C, self.R, d2[:, cand], self._gate,
                     self.settings.gate_prob, cand, self.settings.jcbb_max_nodes,
                     compiled=compiled)
@@ -683,10 +715,22 @@ class EkfSlam:
 
     def _predict_obs(self, idx):
         """Predicted z (m, 2), S (m, 2, 2), H_x (m, 2, 3), H_m (m, 2, 2) of landmarks
-        ``idx`` (None = all), vectorised (see :func:`.kernels.numpy_backend.predict_obs_numpy`)."""
+        ``idx`` (None = all), vectorised (see :func:`.kernels.numpy_backend.predict_obs_numpy`);
+        with a range-bias state, z and S include it (H_b = (1, 0))."""
         idx = np.arange(self._n) if idx is None else np.asarray(idx, dtype=np.int64)
+        if self._nb:
+            return _rb.predict_obs_rb(self._kb, self._x, self._P, idx, self.R,
+                                      self._sensor_params(), self._xl, self._jb)
         return self._kb.predict_obs(self._x, self._P, idx, self.R, self._sensor_params(),
                                     self._xl)
+
+    def _gate_all(self, zz):
+        """Predicted z, S, H_x, H_m of every landmark and the (k, n) d² of ``zz``."""
+        if self._nb:
+            return _rb.gate_all_rb(self._kb, self._x, self._P, self._n, self.R,
+                                   self._sensor_params(), zz, self._xl, self._jb)
+        return self._kb.gate_all(self._x, self._P, self._n, self.R, self._offset_arr,
+                                 zz, self._xl)
 
     def _correct(self, z, pairs):
         """Fuse the (obs, slot, d²) pairs; returns their individual NIS before fusing.
@@ -730,6 +774,11 @@ class EkfSlam:
                 try:
                     if self.settings.joseph:
                         d2[a:b] = self._correct_batch(zg, sl)
+                    elif self._nb:
+                        d2[a:b] = _rb.fused_update_rb(
+                            self._kb, self._x, self._P, self._N, sl, zg, self.R,
+                            self._sensor_params(), self._xl, self._jb)
+                        self._lower_ok = False
                     else:
                         d2[a:b] = self._kb.fused_update_upper(
                             self._x, self._P, self.dim, sl, zg, self.R, self._offset_arr,
@@ -754,7 +803,7 @@ class EkfSlam:
         the rest as if it had never been seen. O(N).
         """
         self._flush()
-        N = self.dim
+        N = self._N
         P, x = self._P, self._x
         sl = np.array([slot], dtype=np.int64)
         zp, _, Hx, Hm = self._predict_obs(sl)
@@ -762,8 +811,11 @@ class EkfSlam:
         nu[1] = wrap_angle(float(nu[1]))
         j = 3 + 2 * slot
         # P Hᵀ (N, 2) and S from the upper triangle, as the full update reads them
-        PHt, S = self._kb.correct_prep_upper(P, N, sl, np.ascontiguousarray(Hx),
-                                             np.ascontiguousarray(Hm), self.R)
+        if self._nb:
+            PHt, S = _rb.correct_prep_rb(P, N, sl, Hx, Hm, self.R, self._jb)
+        else:
+            PHt, S = self._kb.correct_prep_upper(P, N, sl, np.ascontiguousarray(Hx),
+                                                 np.ascontiguousarray(Hm), self.R)
         try:
             with np.errstate(all="raise"):
                 d2 = float(nu @ np.linalg.solve(S, nu))
@@ -804,14 +856,18 @@ class EkfSlam:
         before writing x or P when S or the gain is not usable.
         """
         self._mirror()              # the Joseph form works on the full P
-        N = self.dim
+        N = self._N
         P, x = self._P, self._x
         zp, S1, Hx, Hm = self._predict_obs(slots)
         d2 = np.diagonal(self._kb.mahal_matrix(zs, zp, S1)).copy()
         nu = (zs - zp).ravel()
         nu[1::2] = wrap_angle(nu[1::2])
-        PHt, S = self._kb.correct_prep(P, N, slots, np.ascontiguousarray(Hx),
-                                       np.ascontiguousarray(Hm), self.R)
+        if self._nb:
+            PHt, S = _rb.correct_prep_rb(P, N, slots, Hx, Hm, self.R, self._jb, upper=False)
+            PHt = np.ascontiguousarray(PHt)
+        else:
+            PHt, S = self._kb.correct_prep(P, N, slots, np.ascontiguousarray(Hx),
+                                           np.ascontiguousarray(Hm), self.R)
         WT, y = self._kb.gain_factor(PHt, S, nu)                   # WT = (P Hᵀ L⁻ᵀ)ᵀ
         K = _joseph_gain(PHt, S)
         x[:N] += WT.T @ y
@@ -823,8 +879,8 @@ class EkfSlam:
     def _grow(self):
         cap_l = self._ids.size
         new_l = 2 * cap_l
-        cap = 3 + 2 * new_l
-        N = self.dim
+        cap = 3 + 2 * new_l + self._nb
+        N = self._N
         P = np.zeros((cap, cap))
         P[:N, :N] = self._P[:N, :N]
         x = np.zeros(cap)
@@ -848,6 +904,15 @@ class EkfSlam:
         N = self.dim
         P, x = self._P, self._x
         r, b = float(z[0]), float(z[1])
+        if self._nb:
+            # the bias moves from N to N + 2, behind the new landmark; the landmark is
+            # made from the distance r − b, so it depends on b too (G_b below)
+            jb = N + 2
+            x[jb] = x[N]
+            P[:N, jb] = P[:N, N]
+            P[jb, :N] = P[:N, N]
+            P[jb, jb] = P[N, N]
+            r -= float(x[jb])
         c, s = math.cos(x[2]), math.sin(x[2])
         if self._offset is None:
             sx, sy, sth, dsx, dsy = x[0], x[1], x[2], 0.0, 0.0
@@ -864,9 +929,19 @@ class EkfSlam:
         if self._xl is not None:
             self._xl[N:N + 2] = x[N:N + 2]      # the first estimate, kept for FEJ
         cross = Gx @ P[:3, :N]                                   # (2, N)
+        Pll = Gx @ P[:3, :3] @ Gx.T + Gz @ self.R @ Gz.T
+        if self._nb:
+            Gb = np.array([-ca, -sa])                            # ∂m/∂b
+            pb = P[:N, jb]
+            cross += np.outer(Gb, pb)
+            prb = P[:3, jb]
+            cb = Gx @ prb + Gb * P[jb, jb]                       # Cov(m, b)
+            t = np.outer(Gx @ prb, Gb)
+            Pll += t + t.T + np.outer(Gb, Gb) * P[jb, jb]
+            P[N:N + 2, jb] = cb
+            P[jb, N:N + 2] = cb
         P[N:N + 2, :N] = cross
         P[:N, N:N + 2] = cross.T
-        Pll = Gx @ P[:3, :3] @ Gx.T + Gz @ self.R @ Gz.T
         P[N:N + 2, N:N + 2] = 0.5 * (Pll + Pll.T)
         slot = self._n
         self._ids[slot] = lid
@@ -939,6 +1014,8 @@ class EkfSlam:
         keep = np.array([int(self._ids[s]) not in drop for s in range(n)])
         ks = np.flatnonzero(keep)
         cols = np.concatenate([[0, 1, 2], (3 + 2 * ks[:, None] + np.arange(2)).ravel()]).astype(int)
+        if self._nb:
+            cols = np.append(cols, self._jb)        # the bias stays last
         m = cols.size
         self._P[:m, :m] = self._P[np.ix_(cols, cols)]
         self._x[:m] = self._x[cols]

@@ -221,8 +221,7 @@ class HypothesisBank:
         if e._n == 0 or rows.size == 0:
             return rows, None, None
         e._flush()
-        _, S, _, _, d2 = e._kb.gate_all(e._x, e._P, e._n, e.R, e._offset_arr,
-                                        np.ascontiguousarray(z[rows]), e._xl)
+        _, S, _, _, d2 = e._gate_all(np.ascontiguousarray(z[rows]))
         logdet = np.log(S[:, 0, 0] * S[:, 1, 1] - S[:, 0, 1] * S[:, 1, 0]) + 2 * _LOG_2PI
         return rows, np.asarray(d2), logdet
 

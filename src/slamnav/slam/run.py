@@ -252,6 +252,15 @@ def drive(ekf: EkfSlam, steps: Iterable, rows: int, t0: float,
     return times[:row + 1].copy(), poses[:row + 1].copy(), covs[:row + 1].copy(), snaps
 
 
+def range_bias_summary(b: float, std: float, prior_std: float) -> dict:
+    """``summary.json``'s ``range_bias``: the estimate, its σ, the prior σ, and
+    ``beyond_prior``: the estimate lies beyond 2 prior σ from 0 — a calibration that
+    ran away (measured on a perturbed MRCLAM copy with known ids: −0.85 m), not a
+    plausible camera; the run's covariances should not be trusted then."""
+    return {"estimate_m": float(b), "std_m": float(std), "prior_std_m": float(prior_std),
+            "beyond_prior": bool(abs(b) > 2.0 * prior_std)}
+
+
 def run_slam(records: Iterable, settings: SlamSettings | None = None,
              progress: Callable[[int, int], None] | None = None,
              snapshot_every: int | None = None, start_t: float | None = None) -> SlamRun:
@@ -322,6 +331,9 @@ def run_slam(records: Iterable, settings: SlamSettings | None = None,
                      if ekf.nis else None),
         "skipped_updates": [m for _, m in ekf.skipped[:100]],
     }
+    rb = ekf.range_bias
+    if rb is not None:
+        summary["range_bias"] = range_bias_summary(rb[0], rb[1], s.range_bias_std_m)
     if bank is not None:
         summary["hypotheses"] = {**bank.stats, "final": len(bank.hyps),
                                  "log_likelihood": [h.score for h in bank.hyps]}

@@ -5,7 +5,12 @@ The graph (:mod:`.graph`) has one Pose2 per keyframe and one Point2 per landmark
 * a prior on the first pose (``initial_pose``, ``initial_pose_std`` floored at 1e-6);
 * a ``BetweenFactorPose2`` per composed odometry increment;
 * a ``BearingRangeFactor2D`` per observation, optionally inside a Huber or Cauchy
-  kernel (``smoother.kernel``).
+  kernel (``smoother.kernel``);
+* with ``range_bias_std_m`` > 0, one more variable b (the sensor's range bias, a
+  double with a prior N(0, σ²)), and each observation is two factors instead, GTSAM's
+  ``BearingFactor2D`` and ``RangeFactorWithTransformBias2D`` (range + b), each in the
+  robust kernel. (A Python ``CustomFactor`` was 25–45× slower here: inside the
+  optimiser every call copies the whole ``Values``, so a pass costs O(N²).)
 
 Sensor offset S (``sensor_offset``): the variables are the SENSOR poses Y = X·S, so
 the stock range-bearing factor applies unchanged; an increment D between robot poses
@@ -172,7 +177,13 @@ class _Model:
         self.ad_s = adjoint(self.S)
         base = gtsam.noiseModel.Diagonal.Sigmas(np.array([s.sigma_bearing_rad, s.sigma_range_m]))
         self.br_noise = robust(gtsam, base, s.smoother)
+        self.b_noise = robust(gtsam, gtsam.noiseModel.Isotropic.Sigma(1, s.sigma_bearing_rad),
+                              s.smoother)
+        self.r_noise = robust(gtsam, gtsam.noiseModel.Isotropic.Sigma(1, s.sigma_range_m),
+                              s.smoother)
         self.R = np.diag([s.sigma_range_m ** 2, s.sigma_bearing_rad ** 2])
+        self.bias = s.range_bias_std_m > 0
+        self.B = gtsam.symbol("b", 0)
 
     def X(self, k):
         return self.g.symbol("x", int(k))
@@ -203,17 +214,36 @@ class _Model:
         return g.PriorFactorPose2(self.X(0), Y0, g.noiseModel.Gaussian.Covariance(C)), Y0
 
     def br(self, k, j, z):
+        """The factor(s) of one sighting: one range-bearing factor, or with a range
+        bias a bearing factor and a range factor that reads distance + b."""
         g = self.g
-        return g.BearingRangeFactor2D(self.X(k), self.L(j), g.Rot2(float(z[1])), float(z[0]),
-                                      self.br_noise)
+        kx, kl = self.X(k), self.L(j)
+        if self.bias:
+            return [g.BearingFactor2D(kx, kl, g.Rot2(float(z[1])), self.b_noise),
+                    g.RangeFactorWithTransformBias2D(kx, kl, self.B, float(z[0]),
+                                                     self.r_noise, g.Pose2())]
+        return [g.BearingRangeFactor2D(kx, kl, g.Rot2(float(z[1])), float(z[0]),
+                                       self.br_noise)]
+
+    def add_bias(self, graph, values):
+        """With a range-bias state: its prior N(0, range_bias_std_m²) and value 0."""
+        if self.bias:
+            g = self.g
+            graph.add(g.PriorFactorDouble(self.B, 0.0, g.noiseModel.Isotropic.Sigma(
+                1, float(self.s.range_bias_std_m))))
+            values.insert(self.B, 0.0)
+
+    def bias_of(self, values):
+        """The range bias in ``values`` (0 without that state), m."""
+        return float(values.atDouble(self.B)) if self.bias else 0.0
 
     def sensor_pose(self, x):
         """Robot pose (3,) → sensor Pose2."""
         return self.g.Pose2(*x).compose(self.Sp)
 
-    def landmark_from(self, Y, z):
-        """Point2 seen at (range, bearing) ``z`` from sensor pose Y."""
-        r, b = float(z[0]), float(z[1])
+    def landmark_from(self, Y, z, bias: float = 0.0):
+        """Point2 seen at (range, bearing) ``z`` from sensor pose Y (range bias taken out)."""
+        r, b = float(z[0]) - bias, float(z[1])
         return Y.transformFrom(np.array([r * math.cos(b), r * math.sin(b)]))
 
     def robot(self, Y, cov_y):
@@ -244,7 +274,7 @@ def _whitened_d2(m: _Model, values, k, j, z):
     d = p - np.array([Y.x(), Y.y()])
     rng = math.hypot(d[0], d[1])
     brg = wrap_angle(math.atan2(d[1], d[0]) - Y.theta())
-    e = np.array([z[0] - rng, wrap_angle(z[1] - brg)])
+    e = np.array([z[0] - rng - m.bias_of(values), wrap_angle(z[1] - brg)])
     return float(e[0] ** 2 / m.R[0, 0] + e[1] ** 2 / m.R[1, 1])
 
 
@@ -279,10 +309,13 @@ class Isam2Smoother:
         f, Y0 = self.m.prior()
         self._graph.add(f)
         self._values.insert(self.m.X(0), Y0)
+        self.m.add_bias(self._graph, self._values)
+        self._bias = 0.0            # the bias estimate new landmarks are made with
         self._last_Y = Y0
         self.k = 0
         self.landmarks: set = set()
-        self.factor_index: dict[int, tuple] = {}   # iSAM2 factor slot -> (k, j, z) for BR factors
+        # iSAM2 factor slots of a sighting (one, or two with a range bias) -> (k, j, z)
+        self.factor_index: dict[tuple, tuple] = {}
         self._pending_br: list = []
         self.lm_mean: dict[int, np.ndarray] = {}
         self.n_updates = 0
@@ -302,19 +335,22 @@ class Isam2Smoother:
     def add_observation(self, j: int, z) -> None:
         """Range-bearing factor from the latest keyframe to landmark ``j``."""
         if j not in self.landmarks:
-            p = self.m.landmark_from(self._last_Y, z)
+            p = self.m.landmark_from(self._last_Y, z, self._bias)
             self._values.insert(self.m.L(j), p)
             self.landmarks.add(j)
             self.lm_mean[j] = _as_array(p)
-        self._pending_br.append((self._graph.size(), self.k, j, np.asarray(z, float)))
-        self._graph.add(self.m.br(self.k, j, z))
+        fs = self.m.br(self.k, j, z)
+        pos = tuple(range(self._graph.size(), self._graph.size() + len(fs)))
+        self._pending_br.append((pos, self.k, j, np.asarray(z, float)))
+        for f in fs:
+            self._graph.add(f)
 
     def update(self) -> None:
         """One iSAM2 update with everything added since the last one."""
         res = self.isam.update(self._graph, self._values)
         idx = list(res.getNewFactorsIndices())
         for pos, *info in self._pending_br:
-            self.factor_index[int(idx[pos])] = tuple(info)
+            self.factor_index[tuple(int(idx[p]) for p in pos)] = tuple(info)
         self._graph = self.g.NonlinearFactorGraph()
         self._values = self.g.Values()
         self._pending_br = []
@@ -324,6 +360,8 @@ class Isam2Smoother:
         # costs a back-substitution, so only every ``reanchor_every`` updates
         if self.n_updates % self.s.smoother.reanchor_every == 0 or self.exact_pose:
             self._last_Y = self.isam.calculateEstimatePose2(self.m.X(self.k))
+            if self.m.bias:
+                self._bias = float(self.isam.calculateEstimateDouble(self.m.B))
 
     # ---------------------------------------------------------------- reading
     def pose(self):
@@ -392,7 +430,7 @@ class Isam2Smoother:
                 Hx, Hm = h_jac(yv, mj)
                 S = Hx @ Cp @ Hx.T + Hx @ Cpm @ Hm.T + Hm @ Cpm.T @ Hx.T + Hm @ Cm @ Hm.T + self.m.R
                 dxy = mj - yv[:2]
-                zp = np.array([math.hypot(dxy[0], dxy[1]),
+                zp = np.array([math.hypot(dxy[0], dxy[1]) + self._bias,
                                wrap_angle(math.atan2(dxy[1], dxy[0]) - yv[2])])
                 nu = z - zp
                 nu[:, 1] = wrap_angle(nu[:, 1])
@@ -432,7 +470,8 @@ class Isam2Smoother:
             lst.sort()
             drop.extend(slot for d2, slot in lst[1:] if d2 > thr)
         if drop:
-            self.isam.update(self.g.NonlinearFactorGraph(), self.g.Values(), drop)
+            self.isam.update(self.g.NonlinearFactorGraph(), self.g.Values(),
+                             [i for slot in drop for i in slot])
             for slot in drop:
                 del self.factor_index[slot]
             for _ in range(2):
@@ -459,6 +498,7 @@ def _batch(g, m: _Model, graph: PoseGraph, init_poses, init_lm, counts):
     vals = g.Values()
     f, Y0 = m.prior()
     fg.add(f)
+    m.add_bias(fg, vals)
     for k in range(graph.n_keys - 1):
         f, _ = m.between(k, graph.delta[k], graph.delta_cov[k])
         fg.add(f)
@@ -468,8 +508,10 @@ def _batch(g, m: _Model, graph: PoseGraph, init_poses, init_lm, counts):
     use = graph.obs_id >= 0
     br = []
     for k, j, z in zip(graph.obs_key[use], graph.obs_id[use], graph.obs_z[use]):
-        br.append((fg.size(), int(k), int(j), z))
-        fg.add(m.br(k, j, z))
+        fs = m.br(k, j, z)
+        br.append((tuple(range(fg.size(), fg.size() + len(fs))), int(k), int(j), z))
+        for f in fs:
+            fg.add(f)
     for j in lm:
         vals.insert(m.L(j), g.Point2(*init_lm[j]))
     p = lm_params(g, s.smoother)
@@ -486,7 +528,8 @@ def _batch(g, m: _Model, graph: PoseGraph, init_poses, init_lm, counts):
         counts["rejected"] = len(drop)
         if drop:
             for slot in drop:
-                fg.remove(slot)
+                for i in slot:
+                    fg.remove(i)
             opt = g.LevenbergMarquardtOptimizer(fg, res, p)
             res = opt.optimize()
             counts["iterations"] += int(opt.iterations())
@@ -605,6 +648,10 @@ def run_smoother(records, settings: SlamSettings | None = None, progress=None,
     summary = {"counts": counts, "wall_s": wall,
                "backend": s.backend, "noise_source": used,
                "settings": s.model_dump(mode="json"), "mean_nis": None}
+    if m.bias:
+        from ..slam.run import range_bias_summary
+        summary["range_bias"] = range_bias_summary(m.bias_of(values), math.sqrt(max(float(
+            np.asarray(marg_fn(m.B)).reshape(-1)[0]), 0.0)), s.range_bias_std_m)
     times = graph.row_t.copy()
     # the start row is stamped as the EKF's: strictly before the first ODOM
     from ..slam.run import start_stamp
