@@ -138,12 +138,32 @@ def test_mrclam_dataset2_unknown_ids_meet_the_target(robot):
 def test_mrclam_dataset2_known_ids_meet_the_target_with_the_drive_model(robot):
     """Issue 13 target on a recording the drive model's fixed value (v_turn_coef, from
     Dataset 1's Vicon) was not set on: known ids <= 0.5 m on every robot (measured
+    0.28/0.32/0.36/0.26/0.30 m with the range-bias state; without it
     0.25/0.32/0.37/0.28/0.29 m; ranges as logged 0.16/0.20/0.36/0.31/0.31 m; without
-    the model 0.32/0.21/0.59/0.56/0.22 m)."""
+    the drive model 0.32/0.21/0.59/0.56/0.22 m)."""
     ds = load_dataset("mrclam", need("mrclam_dataset2"), robot=robot, known_ids=True)
     assert ds.counts["calibration"]["odom_tau_s"] > 0      # estimated from the log
     m = run_dataset(ds, dataset_settings(ds, known_ids=True)).metrics
     assert m["ate_rmse_m"] <= 0.5
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("robot", [1, 2, 3, 4])
+def test_mrclam_range_bias_is_the_same_camera_on_both_days(robot):
+    """The range bias the filter finds from each log alone (known ids) is a property
+    of the robot's camera: Datasets 1 and 2 agree within 0.05 m (measured +0.057/+0.089,
+    +0.010/+0.007, +0.062/+0.064, +0.120/+0.147 m) and neither ran away. Robot 5 is
+    left out: the EKF finds −0.047 on Dataset 1, where its first minute is linearised
+    at a heading 10–17° off, against +0.123 on Dataset 2 (the smoother: +0.108/+0.115;
+    docs/real-data.md, "A range-bias state")."""
+    b = []
+    for d in ("mrclam_dataset1", "mrclam_dataset2"):
+        ds = load_dataset("mrclam", need(d), robot=robot, known_ids=True)
+        run = run_dataset(ds, dataset_settings(ds, known_ids=True)).run
+        rb = run.summary["range_bias"]
+        assert not rb["beyond_prior"] and rb["prior_std_m"] == 0.3
+        b.append(rb["estimate_m"])
+    assert abs(b[0] - b[1]) < 0.05 and min(b) > -0.02
 
 
 @pytest.mark.slow
