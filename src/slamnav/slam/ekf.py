@@ -20,6 +20,10 @@ kept in buffers with spare capacity that double when full.
 * FEJ option (``fej``): Jacobians at each landmark's first estimate and from the
   predicted previous position (Huang, Mourikis & Roumeliotis 2008), so the global
   heading stays unobservable; the same kernels, given a linearisation-point array.
+* range bias option (``range_bias_std_m``): a constant range offset b as one more
+  state, kept last (index 3 + 2n); :mod:`.kernels.range_bias` adds its terms around
+  the kernels. The public views (``state``, ``cov``, ``belief()``) stay the pose and
+  the map; :attr:`EkfSlam.range_bias` is (b, σ_b).
 """
 
 from __future__ import annotations
