@@ -258,3 +258,23 @@ def test_first_order_response_step_and_uneven_sampling():
 def test_turn_speed_factor():
     from slamnav.datasets.calibration import turn_speed_factor
     assert np.allclose(turn_speed_factor([0.0, 0.2, -0.2, 2.0], 1.14), [1.0, 0.772, 0.772, 0.0])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("offset", [0.05, 0.2])
+def test_simulated_camera_offset_is_estimated_from_the_recording(tmp_path, offset):
+    """The loader's defaults estimate the camera's range offset as a filter state
+    (range_bias_std_m 0.3): a simulated depth camera with a known offset, never given
+    to the loader, is found to a few centimetres with known ids, and the run is
+    better than without the state (the same recording, range_bias_std_m 0)."""
+    from slamnav.datasets.runner import dataset_settings, run_dataset
+
+    write_mrclam_like(tmp_path, np.random.default_rng(11), omega_scale=0.95,
+                      duration_s=300.0, range_offset_m=offset)
+    ds = load_dataset("mrclam", tmp_path, robot=1, known_ids=True)
+    res = run_dataset(ds, dataset_settings(ds, known_ids=True))
+    rb = res.run.summary["range_bias"]
+    assert abs(rb["estimate_m"] - offset) < 0.05 and not rb["beyond_prior"]
+    off = run_dataset(ds, dataset_settings(ds, {"range_bias_std_m": 0.0}, known_ids=True))
+    assert "range_bias" not in off.run.summary
+    assert res.metrics["mean_pose_nees"] < off.metrics["mean_pose_nees"]
