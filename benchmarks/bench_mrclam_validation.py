@@ -22,6 +22,8 @@ outliers are drawn from ``--seed``. One run is the ``slamnav sweep --kind datase
 Targets (issue 13): unknown association RMS <= 1.0 m with <= 30 landmarks for the 15
 tubes; known ids <= 0.5 m with median pose NEES <= 6. The references printed beside
 each row are dead reckoning from the same start and χ²(3) (median 2.37, 95 % in band).
+The "range bias" column is the camera offset the filter estimated from the log
+(``range_bias_std_m`` > 0, the MRCLAM default; "-" without that state).
 """
 
 from __future__ import annotations
