@@ -23,7 +23,8 @@ Targets (issue 13): unknown association RMS <= 1.0 m with <= 30 landmarks for th
 tubes; known ids <= 0.5 m with median pose NEES <= 6. The references printed beside
 each row are dead reckoning from the same start and χ²(3) (median 2.37, 95 % in band).
 The "range bias" column is the camera offset the filter estimated from the log
-(``range_bias_std_m`` > 0, the MRCLAM default; "-" without that state).
+(``range_bias_std_m`` > 0, the MRCLAM default; "-" without that state; "(beyond
+prior)" when it left 2 prior σ: a calibration that ran away).
 """
 
 from __future__ import annotations
@@ -150,7 +151,9 @@ def main(argv=None):
                       f"{_f(row['pose_nees_median'])} | {_f(row['pose_nees_in_band'])} | "
                       f"{row.get('calibration.omega_scale', '-')} | "
                       f"{row.get('calibration.v_scale', '-')} | "
-                      f"{_f(row.get('range_bias_m'), '+.3f')} | {row['wall_s']:.1f} |")
+                      f"{_f(row.get('range_bias_m'), '+.3f')}"
+                      f"{' (beyond prior)' if row.get('range_bias_beyond_prior') else ''} | "
+                      f"{row['wall_s']:.1f} |")
                 sys.stdout.flush()
     if a.json:
         Path(a.json).write_text(json.dumps(rows, indent=1, default=str))

@@ -57,7 +57,9 @@ def test_sim_sweep_writes_the_protocol_row_resumes_and_pool_gives_the_same_bytes
     assert head[:6] == ["key", "kind", "scenario", "seed", "slam.association", "sim.duration_s"]
     for col in ("ate_rmse_m", "ate_aligned_rmse_m", "landmarks_mapped", "pose_nees_median",
                 "pose_nees_in_band", "dead_reckoning.ate_rmse_m", "calibration.omega_scale",
-                "sim.omega_scale", "sim.v_scale", "sim.odom_lag_s", "mean_nis"):
+                "sim.omega_scale", "sim.v_scale", "sim.odom_lag_s", "mean_nis",
+                "range_bias_m", "range_bias_std_m", "range_bias_beyond_prior",
+                "sim.range_offset_m"):
         assert col in head, col
     assert [r["slam.association"] for r in rows] == ["known"] * 2 + ["nn"] * 2
     assert all(float(r["ate_rmse_m"]) < 1.0 for r in rows)

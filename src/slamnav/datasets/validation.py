@@ -281,7 +281,8 @@ def validation_metrics(res) -> dict:
         NEES ``pose_nees_median`` and ``pose_nees_in_band`` (fraction inside
         :data:`NEES3_BAND`), ``dead_reckoning.ate_rmse_m`` / ``.ate_aligned_rmse_m``, the
         odometry scales used (``calibration.*``), the range bias estimated
-        (``range_bias_m``, ``range_bias_std_m``, when the filter has that state),
+        (``range_bias_m``, ``range_bias_std_m``, ``range_bias_beyond_prior``: when the
+        filter has that state),
         ``observations``, ``duration_s``, ``distance_m``.
     """
     m = res.metrics
@@ -305,7 +306,7 @@ def validation_metrics(res) -> dict:
               "v_turn_coef"):
         if k in cal:
             row[f"calibration.{k}"] = cal[k]
-    for k in ("range_bias_m", "range_bias_std_m"):     # with range_bias_std_m > 0
+    for k in ("range_bias_m", "range_bias_std_m", "range_bias_beyond_prior"):
         if k in m:
             row[k] = m[k]
     row["observations"] = int((m.get("filter_counts") or {}).get("obs", 0))
