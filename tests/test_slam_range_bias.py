@@ -10,11 +10,9 @@ from scipy import stats
 
 from kernel_refs import NB
 from slamnav.config.slam import SlamSettings
-from slamnav.errors import ConfigError
 from slamnav.geometry import wrap_angle
 from slamnav.geometry.numdiff import numerical_jacobian
 from slamnav.slam import EkfSlam
-from slamnav.slam import kernels as K
 from slamnav.slam.kernels import range_bias as rb
 from slamnav.types import Odom
 
@@ -276,7 +274,7 @@ def test_off_has_no_bias_state_and_bad_values_are_refused():
     e, _ = _drive(1, 0.0, steps=20)
     assert e.range_bias is None and e._N == e.dim
     for bad in (-0.1, math.inf, math.nan, 11.0):
-        with pytest.raises(Exception):
+        with pytest.raises(ValueError, match="range_bias_std_m"):
             SlamSettings(range_bias_std_m=bad)
 
 

@@ -16,7 +16,7 @@ __all__ = ["FEJ_MIN_RANGE2", "sensor_params", "sub_outer_numpy", "predict_obs_nu
            "mahal_matrix_numpy", "correct_prep_numpy", "gain_factor_numpy",
            "sub_outer_upper_numpy", "correct_prep_upper_numpy", "fused_update_upper_numpy",
            "mirror_upper_numpy", "flush_cross_numpy", "gate_all_numpy", "symmetrize_numpy",
-           "joint_cov_numpy", "cols_of"]
+           "joint_cov_numpy", "cols_of", "gather_upper", "joint_cov_of"]
 
 def sub_outer_numpy(P, n, WT):
     """Reference/fallback: ``P[:n, :n] -= WT.T @ WT`` with numpy.
@@ -221,12 +221,17 @@ def correct_prep_upper_numpy(P, N, slots, Hx, Hm, R):
     where i ≥ c and from column c above the diagonal.
     """
     cols = cols_of(slots)
+    Hs = _stacked_h(Hx, Hm)
+    PHt = gather_upper(P, N, cols).T @ Hs.T
+    return PHt, _s_of_pht(Hs, PHt, cols, R)
+
+
+def gather_upper(P, N, cols):
+    """Rows ``cols`` of P[:, :N] from the upper triangle only, shape (len(cols), N):
+    entry (c, i) is read from row c where i ≥ c and from column c above the diagonal."""
     rows = P[cols, :N]                                   # P[c, i], valid for i >= c
     above = P[:N, cols].T                                # P[i, c], valid for i <= c
-    Pc = np.where(np.arange(N)[None, :] >= cols[:, None], rows, above)   # (3+2k, N)
-    Hs = _stacked_h(Hx, Hm)
-    PHt = Pc.T @ Hs.T
-    return PHt, _s_of_pht(Hs, PHt, cols, R)
+    return np.where(np.arange(N)[None, :] >= cols[:, None], rows, above)
 
 
 def fused_update_upper_numpy(x, P, N, slots, z, R, off, xl=None):
@@ -280,8 +285,13 @@ def joint_cov_numpy(P, cand, Hx, Hm):
     """C = H P Hᵀ (2c, 2c) of the predicted measurements of landmarks ``cand`` (c,),
     ascending, reading the upper triangle of P; Hx (c, 2, 3), Hm (c, 2, 2)."""
     cols = np.concatenate([[0, 1, 2], (3 + 2 * cand[:, None] + np.arange(2)).ravel()])
+    return joint_cov_of(P, cols, _stacked_h(Hx, Hm))
+
+
+def joint_cov_of(P, cols, H):
+    """H P Hᵀ, exactly symmetric, for H on the ascending columns ``cols`` of P (read
+    from the upper triangle)."""
     Psub = P[np.ix_(cols, cols)]
     Psub = np.triu(Psub) + np.triu(Psub, 1).T       # cols ascending: upper is exact
-    H = _stacked_h(Hx, Hm)
     C = H @ Psub @ H.T
     return 0.5 * (C + C.T)

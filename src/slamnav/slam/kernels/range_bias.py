@@ -17,14 +17,16 @@ from __future__ import annotations
 import numpy as np
 
 from ...geometry import wrap_angle as _wrap
-from .numpy_backend import _stacked_h, cols_of
+from ...models.range_bearing import h, h_jac
+from .numpy_backend import _s_of_pht, _stacked_h, cols_of, gather_upper, joint_cov_of
 
 __all__ = ["predict_obs_rb", "gate_all_rb", "correct_prep_rb", "fused_update_rb",
            "joint_cov_rb", "stacked_h_rb", "measurement_rb"]
 
 
 def measurement_rb(pose, m, b, off=(0.0, 0.0, 0.0)):
-    """z = h(x_r, m, b) and its Jacobians, explicit (for tests and the augmentation).
+    """z = h(x_r, m) + (b, 0) and its Jacobians, explicit (for tests and the docs):
+    :func:`slamnav.models.range_bearing.h` / ``h_jac`` with ∂z/∂b = (1, 0).
 
     Parameters
     ----------
@@ -35,17 +37,10 @@ def measurement_rb(pose, m, b, off=(0.0, 0.0, 0.0)):
     -------
     z : (2,) (range m, bearing rad); Hx : (2, 3); Hm : (2, 2); Hb : (2,)
     """
-    x, y, th = (float(v) for v in pose)
-    c, s = np.cos(th), np.sin(th)
-    sx, sy = x + c * off[0] - s * off[1], y + s * off[0] + c * off[1]
-    dsx, dsy = -s * off[0] - c * off[1], c * off[0] - s * off[1]
-    dx, dy = float(m[0]) - sx, float(m[1]) - sy
-    q = dx * dx + dy * dy
-    d = np.sqrt(q)
-    z = np.array([d + b, _wrap(np.arctan2(dy, dx) - th - off[2])])
-    Hm = np.array([[dx / d, dy / d], [-dy / q, dx / q]])
-    Hx = np.array([[-dx / d, -dy / d, -(dx * dsx + dy * dsy) / d],
-                   [dy / q, -dx / q, (dy * dsx - dx * dsy) / q - 1.0]])
+    pose, m, off = np.asarray(pose, float), np.asarray(m, float), np.asarray(off, float)
+    z = h(pose, m, off)
+    z[0] += b
+    Hx, Hm = h_jac(pose, m, off)
     return z, Hx, Hm, np.array([1.0, 0.0])
 
 
@@ -95,22 +90,9 @@ def correct_prep_rb(P, N, slots, Hx, Hm, R, jb, upper=True):
     ``upper``: read P's upper triangle only (the filter's storage); else P is full.
     """
     cols = _cols_rb(slots, jb)
-    if upper:
-        rows = P[cols, :N]
-        above = P[:N, cols].T
-        Pc = np.where(np.arange(N)[None, :] >= cols[:, None], rows, above)
-    else:
-        Pc = P[cols, :N]
     Hs = stacked_h_rb(Hx, Hm)
-    PHt = Pc.T @ Hs.T
-    S = Hs @ PHt[cols]
-    S = 0.5 * (S + S.T)
-    r0 = 2 * np.arange(slots.size)
-    S[r0, r0] += R[0, 0]
-    S[r0 + 1, r0 + 1] += R[1, 1]
-    S[r0, r0 + 1] += R[0, 1]
-    S[r0 + 1, r0] += R[1, 0]
-    return PHt, S
+    PHt = (gather_upper(P, N, cols) if upper else P[cols, :N]).T @ Hs.T
+    return PHt, _s_of_pht(Hs, PHt, cols, R)
 
 
 def fused_update_rb(kb, x, P, N, slots, z, R, sp, xl, jb):
@@ -132,9 +114,4 @@ def fused_update_rb(kb, x, P, N, slots, z, R, sp, xl, jb):
 
 def joint_cov_rb(P, cand, Hx, Hm, jb):
     """C = H P Hᵀ (2c, 2c) of landmarks ``cand`` (ascending) with the bias column."""
-    cols = _cols_rb(np.asarray(cand, np.int64), jb)
-    Psub = P[np.ix_(cols, cols)]
-    Psub = np.triu(Psub) + np.triu(Psub, 1).T       # ascending cols: upper is exact
-    H = stacked_h_rb(Hx, Hm)
-    C = H @ Psub @ H.T
-    return 0.5 * (C + C.T)
+    return joint_cov_of(P, _cols_rb(np.asarray(cand, np.int64), jb), stacked_h_rb(Hx, Hm))
