@@ -255,6 +255,31 @@ def test_first_order_response_step_and_uneven_sampling():
     assert np.array_equal(first_order_response(t, u, 0.0), u)
 
 
+def test_drive_starts_at_rest_when_the_log_begins(tmp_path):
+    """The first command acts through the response from rest (as the dead time has
+    nothing act before it): a robot commanded to turn from its first record reaches
+    the rate after τ, and the loader's first increments say so."""
+    from slamnav.datasets.calibration import response
+    from slamnav.datasets.odometry import first_order_response
+    t = np.arange(0, 2, 0.02)
+    u = np.full(t.size, -0.6)
+    y = first_order_response(t, u, 0.4, initial=0.0)
+    assert np.allclose(y, -0.6 * (1 - np.exp(-t / 0.4)), atol=1e-12)
+    assert np.array_equal(first_order_response(t, u, 0.4), u)     # default: executing it
+    o = response(np.column_stack([t, 0 * t, u]), 0.0, 0.4)
+    assert o[0, 2] == 0.0 and np.allclose(o[:, 2], y)
+    # end to end: simulated recordings start at rest with a turn toward the first
+    # waypoint (drive τ 0.45 s, turn rate 0.6 rad/s): the loader's heading after the
+    # first second is within 3° of the truth (started at the command: about 15° off)
+    write_mrclam_like(tmp_path, np.random.default_rng(37), omega_scale=1.0, duration_s=60.0,
+                      drive_tau_s=0.45)
+    ds = load_dataset("mrclam", tmp_path, robot=1, odom_tau_s=0.45, odom_lag_s=0.0)
+    od = [r for r in ds.records if hasattr(r, "delta") and r.t <= 1.0]
+    th = ds.start_pose[2] + sum(r.delta[2] for r in od)
+    true = np.interp(od[-1].t, ds.truth.t, np.unwrap(ds.truth.th))
+    assert abs(np.degrees(th - true)) < 3.0
+
+
 def test_turn_speed_factor():
     from slamnav.datasets.calibration import turn_speed_factor
     assert np.allclose(turn_speed_factor([0.0, 0.2, -0.2, 2.0], 1.14), [1.0, 0.772, 0.772, 0.0])

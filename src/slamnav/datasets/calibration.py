@@ -107,11 +107,17 @@ def turn_speed_factor(w, turn_coef):
 
 def response(odo, lag_s=0.0, tau_s=0.0):
     """Commands as the drive executes them: a first-order response (``tau_s``), then
-    a dead time (``lag_s``). ``odo`` is (t, v, ω) rows; a new array is returned."""
+    a dead time (``lag_s``). ``odo`` is (t, v, ω) rows; a new array is returned.
+
+    The drive is at rest when the log begins (as the dead time assumes: nothing acts
+    before the first command does). A first command that is not zero is then reached
+    only after τ; started at that command instead, a simulated robot that turns at
+    0.6 rad/s from its first record began ω·τ (up to 17°) off in heading.
+    """
     from .odometry import first_order_response
     o = np.array(odo, float)
     if tau_s > 0:
-        o[:, 1:] = first_order_response(o[:, 0], o[:, 1:], tau_s)
+        o[:, 1:] = first_order_response(o[:, 0], o[:, 1:], tau_s, initial=0.0)
     o[:, 0] += lag_s
     return o
 

@@ -69,7 +69,7 @@ def _sinc_cosc(u):
     return sinc, cosc, dsinc, dcosc
 
 
-def first_order_response(t, u, tau_s):
+def first_order_response(t, u, tau_s, initial=None):
     """What a drive with a first-order response does with held commands.
 
     The actual value follows the command with time constant ``tau_s``
@@ -81,9 +81,12 @@ def first_order_response(t, u, tau_s):
     t : ndarray, shape (K,)
         Sample times, s, non-decreasing; each command is held until the next.
     u : ndarray, shape (K,) or (K, m)
-        Commands; the response starts at the first command.
+        Commands.
     tau_s : float
         Time constant, s; 0 returns ``u`` unchanged.
+    initial : array_like, optional
+        The response at ``t[0]`` (shape of one row of ``u``); default the first
+        command (the drive already executing it). Zeros for a drive at rest.
 
     Returns
     -------
@@ -95,12 +98,12 @@ def first_order_response(t, u, tau_s):
         return u.copy()
     a = 1.0 - np.exp(-np.diff(np.asarray(t, float)) / float(tau_s))
     y = np.empty_like(u)
-    y[0] = u[0]
+    y[0] = u[0] if initial is None else np.broadcast_to(np.asarray(initial, float), u[0].shape)
     if a.size and np.ptp(a) <= 1e-6 * a[0]:
         # uniform sampling (resampled logs; gains equal to 1e-6): the recursion as a filter
         from scipy.signal import lfilter
         c = float(a[0])
-        y[1:], _ = lfilter([c], [1.0, c - 1.0], u[:-1], axis=0, zi=((1.0 - c) * u[:1]))
+        y[1:], _ = lfilter([c], [1.0, c - 1.0], u[:-1], axis=0, zi=((1.0 - c) * y[:1]))
         return y
     for k in range(1, len(u)):          # uneven sampling: the recursion itself
         y[k] = y[k - 1] + a[k - 1] * (u[k - 1] - y[k - 1])
