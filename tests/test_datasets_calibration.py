@@ -170,6 +170,39 @@ def test_loader_rejects_bad_scale(sims, bad):
         load_dataset("mrclam", sims[(0.75, 1.0)], robot=1, omega_scale=bad)
 
 
+@pytest.mark.parametrize("bad", ["abc", -1.0, float("nan"), 1e3])
+def test_loader_rejects_bad_noise(sims, bad):
+    with pytest.raises(InputError, match="sigma_omega_frac"):
+        load_dataset("mrclam", sims[(0.75, 1.0)], robot=1, sigma_omega_frac=bad)
+
+
+def test_turn_noise_is_estimated_from_the_log(tmp_path):
+    """sigma_omega_frac="auto": the turn noise of the loader's model (white, std per
+    sample floor + f·|ω|) by maximum likelihood on the sighting pairs. A recording
+    with exact commands, then copies with white command noise of known f added: each
+    is found within 25 %; the default stays the nominal 2.0."""
+    from slamnav.datasets.validation import perturb_mrclam
+    clean = tmp_path / "clean"
+    write_mrclam_like(clean, np.random.default_rng(5), omega_scale=1.0, duration_s=300.0,
+                      sigma_omega_frac=0.0, sigma_v_frac=0.0)
+    opts = dict(odom_tau_s=0, odom_lag_s=0)
+    cal = load_dataset("mrclam", clean, robot=1, sigma_omega_frac="auto", **opts
+                       ).counts["calibration"]
+    assert cal["sigma_omega_frac"] < 0.1 and cal["source"]["sigma_omega_frac"] == "log"
+    assert cal["turning_noise_pairs"] > 500
+    for n, f in ((5, 0.5), (17, 1.0)):
+        info = perturb_mrclam(clean, tmp_path / f"n{n}", noise_factor=n, robots=[1],
+                              rng=np.random.default_rng(1),
+                              noise_model={"sigma_omega_radps": 0.025,
+                                           "sigma_omega_frac": 0.25})
+        ds = load_dataset("mrclam", info["folder"], robot=1, sigma_omega_frac="auto", **opts)
+        est = ds.counts["calibration"]["sigma_omega_frac"]
+        assert abs(est / f - 1) < 0.25, (n, est)
+        assert any("sigma_omega_frac" in note for note in ds.notes)
+    fixed = load_dataset("mrclam", clean, robot=1, **opts).counts["calibration"]
+    assert fixed["sigma_omega_frac"] == 2.0 and fixed["source"]["sigma_omega_frac"] == "option"
+
+
 def test_scaled_copy_of_a_real_recording_scales_the_estimate(tmp_path):
     src = need("mrclam_dataset1")
     odo, sg = _sightings(src, 4)
@@ -189,6 +222,9 @@ def test_calibrate_command(sims, tmp_path, capsys):
     assert "odom_tau_s" in text and "--loader odom_lag_s=" in text
     res = json.loads(out.read_text())["results"]["robot1"]
     assert abs(res["omega_scale"] / 1.12 - 1) < 0.03
+    # and the turn noise (the simulated drive's command error is small: 5 %, 1 s)
+    assert f"turn noise sigma_omega_frac {res['sigma_omega_frac']}" in text
+    assert 0 < res["sigma_omega_frac"] < 1.0
 
 
 def test_calibrate_command_bad_input_exit_2(tmp_path, capsys):

@@ -17,8 +17,9 @@ from ._options import out_file
               default=None,
               help="Write the results here (JSON).")
 def command(what, path, robots, out):
-    """Estimate the odometry scales (actual / commanded turn rate and speed) and the
-    drive's dead time and time constant from a log without ground truth or landmark ids: 'slamnav
+    """Estimate the odometry scales (actual / commanded turn rate and speed), the
+    drive's dead time and time constant and the turn noise from a log without ground
+    truth or landmark ids: 'slamnav
     calibrate mrclam PATH [--robot N]' or 'slamnav calibrate LOG'. Prints them and
     writes them with --out."""
     from .. import api
@@ -29,6 +30,10 @@ def command(what, path, robots, out):
                    f"odom_lag_s {c['lag_s']}, odom_tau_s {c['tau_s']} "
                    f"({c.get('turning_inliers', 0)} sighting pairs through turns, "
                    f"{c.get('straight_inliers', 0)} on straight stretches)")
+        if c.get("sigma_omega_frac") is not None:
+            click.echo(f"  turn noise sigma_omega_frac {c['sigma_omega_frac']} (std per "
+                       f"sample / |omega|, white; from {c['turning_noise_pairs']} pairs "
+                       f"through turns; pair bearing noise {c['sigma_pair_b_rad']} rad)")
     if what == "mrclam" and len(results) == 1:
         c = next(iter(results.values()))
         if c["omega_scale"] is not None and c["v_scale"] is not None:

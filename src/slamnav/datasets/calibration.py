@@ -26,13 +26,15 @@ against Vicon's 1.02-1.04). The result records how many pairs support each scale
 
 from __future__ import annotations
 
+import math
 from itertools import product
 
 import numpy as np
 
 from ..geometry import wrap_angle
 
-__all__ = ["calibrate", "calibrate_log", "calibrate_mrclam", "fit_scales", "CALIBRATION_DEFAULTS"]
+__all__ = ["calibrate", "calibrate_log", "calibrate_mrclam", "fit_scales", "fit_turn_noise",
+           "CALIBRATION_DEFAULTS"]
 
 #: Tracking model: σ of the bearing and range residual of a pair (two sightings plus
 #: a short stretch of odometry), the truncation c², and the search ranges.
@@ -134,6 +136,13 @@ def _pairs(t, max_dt):
 
 
 def _residual_d2(model, I, J, r, b, kv, kw, pos, sb, sr):
+    nb, nr = _residuals(model, I, J, r, b, kv, kw, pos)
+    return (nb / sb) ** 2 + (nr / sr) ** 2
+
+
+def _residuals(model, I, J, r, b, kv, kw, pos):
+    """Bearing and range residuals of pairs (I, J): sighting J against sighting I
+    carried along the odometry at scales (kv, kw)."""
     xs, ys = pos
     th_i = kw * model.th_s[I]
     dth = kw * (model.th_s[J] - model.th_s[I])
@@ -146,10 +155,11 @@ def _residual_d2(model, I, J, r, b, kv, kw, pos, sb, sr):
     qx, qy = c2 * px + s2 * py, -s2 * px + c2 * py
     nb = wrap_angle(b[J] - np.arctan2(qy, qx))
     nr = r[J] - np.hypot(qx, qy)
-    return (nb / sb) ** 2 + (nr / sr) ** 2
+    return nb, nr
 
 
-def calibrate(odo, sightings, *, lag_s="auto", tau_s=0.0, turn_coef=0.0, **options):
+def calibrate(odo, sightings, *, lag_s="auto", tau_s=0.0, turn_coef=0.0, noise=False,
+              **options):
     """Estimate ``omega_scale``, ``v_scale``, the drive's response and the speed lost
     in turns from a log.
 
@@ -174,12 +184,15 @@ def calibrate(odo, sightings, *, lag_s="auto", tau_s=0.0, turn_coef=0.0, **optio
         Dead time and time constant, s.
     turn_coef : float or "auto"
         As :func:`fit_scales`.
+    noise : bool
+        Also estimate the turn noise at the fitted model (:func:`fit_turn_noise`).
 
     Returns
     -------
     dict
         :func:`fit_scales`'s result plus ``lag_s`` and ``tau_s`` (s) and
-        ``response_objective`` (``"lag,tau"`` -> objective, per pair of values tried).
+        ``response_objective`` (``"lag,tau"`` -> objective, per pair of values tried);
+        with ``noise``, :func:`fit_turn_noise`'s keys too.
     """
     odo = np.asarray(odo, float)
     top = {"lag": float(options.pop("max_lag_s", CALIBRATION_DEFAULTS["max_lag_s"])),
@@ -223,6 +236,11 @@ def calibrate(odo, sightings, *, lag_s="auto", tau_s=0.0, turn_coef=0.0, **optio
     out["lag_s"] = round(float(fixed["lag"]), 3)
     out["tau_s"] = round(float(fixed["tau"]), 3)
     out["response_objective"] = {f"{k[0]:g},{k[1]:g}": v for k, v in sorted(tried.items())}
+    if noise:
+        out.update(fit_turn_noise(response(odo, fixed["lag"], fixed["tau"]), sightings,
+                                  omega_scale=out["omega_scale"] or 1.0,
+                                  v_scale=out["v_scale"] or 1.0,
+                                  turn_coef=out["v_turn_coef"] or 0.0))
     return out
 
 
@@ -374,6 +392,87 @@ def fit_scales(odo, sightings, *, fit_v=True, turn_coef=0.0, omega_search="grid"
     return out
 
 
+def fit_turn_noise(odo, sightings, *, omega_scale, v_scale=1.0, turn_coef=0.0,
+                   sigma_omega_radps=0.05, max_dt_s=None, range_gate_m=1.0):
+    """The turn-rate noise of the odometry, from the log: ``sigma_omega_frac`` of the
+    loader's model (std per sample = ``sigma_omega_radps`` + frac·|ω|, white).
+
+    Over the pairs of sightings up to ``max_dt_s`` apart (as for the turn scale), at
+    the fitted scales, the bearing residual of a pair of one feature is
+    N(0, 2σ_b² + Σ_k (σ₀ + f·|ω_k|)² p Δt_k) over the samples between them (p the
+    sampling period: the loader's per-sample variance scaled to the step). A pair of
+    two different features fits nothing, so the residuals are a mixture of that normal
+    and a uniform on (−π, π]; f, σ_b and the mixing weight are its maximum-likelihood
+    values (Nelder–Mead from three starts). Pairs whose range residual exceeds
+    ``range_gate_m`` are dropped first (different features, mostly).
+
+    Why: a drive's short-term turn error differs by robot and by log (MRCLAM Dataset 1,
+    fitted this way: 2.0–2.2, as found against Vicon; a simulated drive with 5 %
+    command noise: 0.2–0.3), and the filter's association gates are made of it.
+
+    Parameters
+    ----------
+    odo : ndarray, shape (K, 3)
+        (t, v, ω) as the drive executes them (:func:`response` applied), unscaled.
+    sightings : ndarray, shape (M, 3)
+        (t, range, bearing), time-sorted, no ids.
+    omega_scale, v_scale, turn_coef : float
+        The fitted odometry model.
+
+    Returns
+    -------
+    dict
+        ``sigma_omega_frac`` (None without pairs through turns), ``sigma_pair_b_rad``
+        (σ_b), ``pair_inlier_fraction``, ``noise_pairs`` (pairs used), ``turning_noise_pairs``.
+    """
+    from scipy.optimize import minimize
+    odo = np.asarray(odo, float)
+    sg = np.asarray(sightings, float).reshape(-1, 3)
+    sg = sg[np.argsort(sg[:, 0], kind="stable")]
+    sg = sg[(sg[:, 0] >= odo[0, 0]) & (sg[:, 0] <= odo[-1, 0])]
+    max_dt = CALIBRATION_DEFAULTS["max_dt_s"] if max_dt_s is None else float(max_dt_s)
+    out = {"sigma_omega_frac": None, "sigma_pair_b_rad": None, "pair_inlier_fraction": None,
+           "noise_pairs": 0, "turning_noise_pairs": 0}
+    if len(sg) < 2 or len(odo) < 2:
+        return out
+    o = np.array(odo)
+    o[:, 1] *= float(v_scale)
+    model = _Model(o, sg[:, 0], turn_coef)
+    I, J = _pairs(sg[:, 0], max_dt)
+    kw = float(omega_scale)
+    nb, nr = _residuals(model, I, J, sg[:, 1], sg[:, 2], 1.0, kw, model.positions(kw))
+    # Σ over the samples between the two sightings of p·Δt and of |ω| p Δt, ω² p Δt
+    t = o[:, 0]
+    dt = np.diff(t)
+    per = float(np.median(dt))
+    w = np.abs(kw * o[:-1, 2])
+    cum = [np.r_[0.0, np.cumsum(x * per * dt)] for x in (np.ones_like(w), w, w * w)]
+    a0, a1, a2 = (np.interp(sg[J, 0], t, c) - np.interp(sg[I, 0], t, c) for c in cum)
+    keep = (sg[J, 0] > sg[I, 0]) & (np.abs(nr) < range_gate_m) & np.isfinite(nb)
+    nb, a0, a1, a2 = nb[keep], a0[keep], a1[keep], a2[keep]
+    turning = np.abs(kw * (model.th_s[J] - model.th_s[I]))[keep] > 0.1
+    out["noise_pairs"], out["turning_noise_pairs"] = int(nb.size), int(turning.sum())
+    if not turning.any():
+        return out
+    s0 = float(sigma_omega_radps)
+    nb2 = nb * nb
+
+    def nll(p):
+        f, sb, pi = abs(p[0]), math.exp(p[1]), 1.0 / (1.0 + math.exp(-p[2]))
+        v = 2.0 * sb * sb + s0 * s0 * a0 + 2.0 * s0 * f * a1 + f * f * a2
+        g = np.exp(-0.5 * nb2 / v) / np.sqrt(2.0 * math.pi * v)
+        return -float(np.sum(np.log(pi * g + (1.0 - pi) / (2.0 * math.pi))))
+
+    best = min((minimize(nll, [f0, math.log(0.02), 1.0], method="Nelder-Mead",
+                         options={"maxiter": 4000, "xatol": 1e-5, "fatol": 1e-7})
+                for f0 in (0.3, 1.0, 3.0)), key=lambda r: r.fun)
+    f, lsb, lo = best.x
+    out.update(sigma_omega_frac=round(abs(float(f)), 3),
+               sigma_pair_b_rad=round(math.exp(float(lsb)), 5),
+               pair_inlier_fraction=round(1.0 / (1.0 + math.exp(-float(lo))), 3))
+    return out
+
+
 def calibrate_log(path) -> dict:
     """:func:`calibrate` on an event log: ODOM held over its span as (t, v, ω), OBS as
     (t, range, bearing); ids and any TRUTH are not used.
@@ -401,7 +500,7 @@ def calibrate_log(path) -> dict:
     if len(odo) < 2 or not obs:
         raise InputError("need ODOM records and OBS records to calibrate", path=str(path))
     odo.append((t_prev, 0.0, 0.0))
-    return calibrate(np.array(odo), np.array(obs), lag_s="auto", tau_s="auto")
+    return calibrate(np.array(odo), np.array(obs), lag_s="auto", tau_s="auto", noise=True)
 
 
 def calibrate_mrclam(folder, robots=()) -> dict:
@@ -435,5 +534,5 @@ def calibrate_mrclam(folder, robots=()) -> dict:
         m = mea[np.isin(subj, lm_s)]
         # the loader's drive model: time constant from the log, the robots' turn loss
         out[f"robot{r}"] = calibrate(odo, m[:, [0, 2, 3]], lag_s="auto", tau_s="auto",
-                                     turn_coef=DEFAULTS["v_turn_coef"])
+                                     turn_coef=DEFAULTS["v_turn_coef"], noise=True)
     return out

@@ -57,7 +57,7 @@ DEFAULTS = {
     "sigma_v_mps": 0.05,
     "sigma_v_frac": 0.5,
     "sigma_omega_radps": 0.05,
-    "sigma_omega_frac": 2.0,
+    "sigma_omega_frac": 2.0,      # turn noise, fraction of |ω|; "auto" = from the log
     "max_odom_interval_s": 0.5,
     "v_scale": 1.0,               # actual/commanded speed; "auto" = from the log
     "omega_scale": "auto",        # actual/commanded turn rate; "auto" = from the log
@@ -82,7 +82,20 @@ DEFAULTS = {
 #: 5, known ids: heading NEES median 738, RMS 1.81 m); with FEJ the median is 1.2 and
 #: the RMS 0.78 m (every robot improves; see docs/benchmarks.md).
 #: options that may be "auto" (estimated from the log)
-AUTO_KEYS = ("v_scale", "omega_scale", "odom_lag_s", "odom_tau_s", "v_turn_coef")
+_SCALE_KEYS = ("v_scale", "omega_scale", "odom_lag_s", "odom_tau_s", "v_turn_coef")
+AUTO_KEYS = _SCALE_KEYS + ("sigma_omega_frac",)
+#: ``sigma_omega_frac`` where the log has nothing to estimate it from (no sighting
+#: pairs through a turn): the value measured against Vicon on Dataset 1 (heading NEES
+#: of 1/5/20 s increments median 0.45 at 1.5; 2.0 to spare)
+SIGMA_OMEGA_FRAC_NOMINAL = 2.0
+
+
+def nominal_noise(keys) -> dict:
+    """The odometry noise options ``keys`` as numbers: the defaults, with the nominal
+    turn noise where the default is estimated per log (the reference of the
+    validation's "noise × N" copies, fixed so that they do not depend on the log)."""
+    return {k: float(SIGMA_OMEGA_FRAC_NOMINAL if DEFAULTS[k] == "auto" else DEFAULTS[k])
+            for k in keys}
 #: Unknown association (the defaults without --known-ids): JCBB at a 95 % gate,
 #: tentative landmarks promoted on their 2nd consistent sighting, then provisional until
 #: two more, fused by the consider update (it moves nothing but the landmark, so a wrong
@@ -250,9 +263,9 @@ def resolve_scales(odo, sightings, opts) -> dict:
         (floats), ``estimated`` (keys estimated), ``source`` per key, and the
         calibration's support counts when it ran.
     """
-    auto = [k for k in AUTO_KEYS if opts[k] == "auto"]
+    auto = [k for k in _SCALE_KEYS if opts[k] == "auto"]
     out = {"estimated": auto, "source": {k: ("log" if k in auto else "option")
-                                         for k in AUTO_KEYS}}
+                                         for k in _SCALE_KEYS}}
     if auto:
         from .calibration import calibrate
         lag, tau = opts["odom_lag_s"], opts["odom_tau_s"]
@@ -268,16 +281,34 @@ def resolve_scales(odo, sightings, opts) -> dict:
                                       "straight_inliers")})
         c["odom_lag_s"] = 0.0 if fit_only else c["lag_s"]
         c["odom_tau_s"] = c["tau_s"]
-        for k in AUTO_KEYS:
+        for k in _SCALE_KEYS:
             if k in auto:
                 # nothing seen to estimate from: the nominal model (no scale, no coupling)
                 nominal = 1.0 if k.endswith("scale") else 0.0
                 out[k] = float(c[k]) if c[k] is not None else nominal
                 if c[k] is None:
                     out["source"][k] = "nominal (nothing to estimate from)"
-    for k in AUTO_KEYS:
+    for k in _SCALE_KEYS:
         if k not in auto:
             out[k] = float(opts[k])
+    if opts["sigma_omega_frac"] == "auto":
+        from .calibration import fit_turn_noise
+        n = fit_turn_noise(response(odo, out["odom_lag_s"], out["odom_tau_s"]), sightings,
+                           omega_scale=out["omega_scale"], v_scale=out["v_scale"],
+                           turn_coef=out["v_turn_coef"],
+                           sigma_omega_radps=opts["sigma_omega_radps"])
+        out.update({k: n[k] for k in ("sigma_pair_b_rad", "pair_inlier_fraction",
+                                      "noise_pairs", "turning_noise_pairs")})
+        out["estimated"] = list(out["estimated"]) + ["sigma_omega_frac"]
+        if n["sigma_omega_frac"] is None:
+            out["sigma_omega_frac"] = SIGMA_OMEGA_FRAC_NOMINAL
+            out["source"]["sigma_omega_frac"] = "nominal (nothing to estimate from)"
+        else:
+            out["sigma_omega_frac"] = float(n["sigma_omega_frac"])
+            out["source"]["sigma_omega_frac"] = "log"
+    else:
+        out["sigma_omega_frac"] = float(opts["sigma_omega_frac"])
+        out["source"]["sigma_omega_frac"] = "option"
     return out
 
 
@@ -305,7 +336,9 @@ def load(path, *, robot: int = 1, known_ids: bool = False, **options) -> Dataset
     for k in ("v_scale", "omega_scale"):
         if opts[k] != "auto" and not opts[k] > 0:
             raise InputError(f"must be > 0 (got {opts[k]!r})", key=k)
-    for k, hi in (("odom_lag_s", 5.0), ("odom_tau_s", 5.0), ("v_turn_coef", 10.0)):
+    for k, hi in (("odom_lag_s", 5.0), ("odom_tau_s", 5.0), ("v_turn_coef", 10.0),
+                  ("sigma_omega_frac", 100.0), ("sigma_v_frac", 100.0),
+                  ("sigma_omega_radps", 100.0), ("sigma_v_mps", 100.0)):
         if opts[k] != "auto" and not 0 <= opts[k] <= hi:
             raise InputError(f"must be in [0, {hi:g}] (got {opts[k]!r})", key=k)
     for k in ("fix_erratum", "range_is_depth"):        # switches
@@ -418,7 +451,7 @@ def load(path, *, robot: int = 1, known_ids: bool = False, **options) -> Dataset
     # per-sample stds scaled to the step: variance ∝ dt
     Qu = np.zeros((len(dt), 2, 2))
     Qu[:, 0, 0] = (sv * period) ** 2 * dt / period
-    sw = opts["sigma_omega_radps"] + opts["sigma_omega_frac"] * np.abs(w)
+    sw = opts["sigma_omega_radps"] + cal["sigma_omega_frac"] * np.abs(w)
     Qu[:, 1, 1] = (sw * period) ** 2 * dt / period
     J = arc_increment_jac(s, dth)
     Q = J @ Qu @ J.transpose(0, 2, 1)

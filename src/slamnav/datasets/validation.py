@@ -152,7 +152,7 @@ def perturb_mrclam(src, dst, *, omega_factor: float = 1.0, v_factor: float = 1.0
     InputError
         ``src`` missing or not an MRCLAM folder, a robot it does not have, a bad value.
     """
-    from .mrclam import DEFAULTS, read_subjects, robots_in
+    from .mrclam import nominal_noise, read_subjects, robots_in
 
     src, dst = Path(src), Path(dst)
     if not src.is_dir():
@@ -173,7 +173,7 @@ def perturb_mrclam(src, dst, *, omega_factor: float = 1.0, v_factor: float = 1.0
     if missing:
         raise InputError(f"no robot {missing[0]} here (robots found: "
                          f"{', '.join(map(str, have)) or 'none'})", path=str(src), key="robot")
-    model = {k: float(DEFAULTS[k]) for k in NOISE_KEYS}
+    model = nominal_noise(NOISE_KEYS)
     model.update({k: float(v) for k, v in (noise_model or {}).items()})
     lm_subjects = None
     if outlier_frac > 0:

@@ -325,9 +325,8 @@ def study_from_spec(data: Mapping, kind: str, path: str | None = None) -> Datase
             if k not in NOISE_KEYS:
                 raise _unknown(f"perturb.noise_model.{k}", NOISE_KEYS, path)
         if name == "mrclam":
-            from ..datasets.mrclam import DEFAULTS
-            pert_given["noise_model"] = {**{k: float(DEFAULTS[k]) for k in NOISE_KEYS},
-                                         **model}
+            from ..datasets.mrclam import nominal_noise
+            pert_given["noise_model"] = {**nominal_noise(NOISE_KEYS), **model}
     perturb = _nested(PerturbSettings, pert_given, "perturb", path)
     if perturb.active and name != "mrclam":
         raise ConfigError(f"perturbations apply to MRCLAM recordings only, not {name}",
