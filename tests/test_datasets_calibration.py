@@ -203,6 +203,19 @@ def test_turn_noise_is_estimated_from_the_log(tmp_path):
     assert fixed["sigma_omega_frac"] == 2.0 and fixed["source"]["sigma_omega_frac"] == "option"
 
 
+def test_turn_noise_without_turns_says_so():
+    """No sighting pairs through a turn: nothing to estimate the turn noise from (the
+    loader then keeps the nominal value and says so in the calibration's source)."""
+    from slamnav.datasets.calibration import fit_turn_noise
+    t = np.arange(0, 20, 0.02)
+    odo = np.column_stack([t, np.full(t.size, 0.1), np.zeros(t.size)])
+    sg = np.column_stack([np.arange(0.5, 19, 0.5), 3.0 - 0.1 * np.arange(0.5, 19, 0.5) / 2,
+                          np.zeros(37)])
+    out = fit_turn_noise(odo, sg, omega_scale=1.0)
+    assert out["sigma_omega_frac"] is None and out["turning_noise_pairs"] == 0
+    assert fit_turn_noise(odo[:1], sg[:1], omega_scale=1.0)["sigma_omega_frac"] is None
+
+
 def test_scaled_copy_of_a_real_recording_scales_the_estimate(tmp_path):
     src = need("mrclam_dataset1")
     odo, sg = _sightings(src, 4)
