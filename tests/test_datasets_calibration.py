@@ -180,12 +180,14 @@ def test_turn_noise_is_estimated_from_the_log(tmp_path):
     """sigma_omega_frac="auto": the turn noise of the loader's model (white, std per
     sample floor + f·|ω|) by maximum likelihood on the sighting pairs. A recording
     with exact commands, then copies with white command noise of known f added: each
-    is found within 25 %; the default stays the nominal 2.0."""
+    is found within 25 % (at the true turn scale: fitted on such copies the scale
+    itself comes out low, regression dilution, the noise being in the commands); the
+    default stays the nominal 2.0."""
     from slamnav.datasets.validation import perturb_mrclam
     clean = tmp_path / "clean"
     write_mrclam_like(clean, np.random.default_rng(5), omega_scale=1.0, duration_s=300.0,
                       sigma_omega_frac=0.0, sigma_v_frac=0.0)
-    opts = dict(odom_tau_s=0, odom_lag_s=0)
+    opts = dict(odom_tau_s=0, odom_lag_s=0, omega_scale=1.0)
     cal = load_dataset("mrclam", clean, robot=1, sigma_omega_frac="auto", **opts
                        ).counts["calibration"]
     assert cal["sigma_omega_frac"] < 0.1 and cal["source"]["sigma_omega_frac"] == "log"
@@ -201,6 +203,22 @@ def test_turn_noise_is_estimated_from_the_log(tmp_path):
         assert any("sigma_omega_frac" in note for note in ds.notes)
     fixed = load_dataset("mrclam", clean, robot=1, **opts).counts["calibration"]
     assert fixed["sigma_omega_frac"] == 2.0 and fixed["source"]["sigma_omega_frac"] == "option"
+
+
+def test_turn_scale_is_not_clipped_by_the_first_guess_window(tmp_path):
+    """The lag/τ search fits the turn scale in a window around a first guess made at
+    a short delay; a drive with a long one (simulated seed 9 of the study: dead time
+    0.24 s, τ 0.39 s, scale 1.07) has its scale outside that window, and the estimate
+    used to stop on the window's edge (0.94). It is searched over the whole range then."""
+    from slamnav.experiments.dataset_kind import resolve_mrclam_sim
+    from slamnav.datasets.mrclam_sim import write_drawn
+    study = resolve_mrclam_sim(None, {})
+    info = write_drawn(tmp_path, np.random.default_rng(9), study.draw,
+                       **{k: (tuple(v) if isinstance(v, list) else v)
+                          for k, v in (study.sim or {}).items()})
+    true = info["drawn"]["omega_scale"]
+    cal = load_dataset("mrclam", tmp_path, robot=1).counts["calibration"]
+    assert abs(cal["omega_scale"] / true - 1) < 0.03, (cal["omega_scale"], true)
 
 
 def test_turn_noise_without_turns_says_so():

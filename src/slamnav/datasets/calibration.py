@@ -361,6 +361,15 @@ def fit_scales(odo, sightings, *, fit_v=True, turn_coef=0.0, omega_search="grid"
     elif sets["w"].any():
         kw = search(lambda w: cost(kv, w, "w"), o["omega_min"], o["omega_max"],
                     (0.04, 0.008, 0.002, 0.001))
+    lo_all, hi_all = CALIBRATION_DEFAULTS["omega_min"], CALIBRATION_DEFAULTS["omega_max"]
+    if sets["w"].any() and ((kw < o["omega_min"] + 0.005 and o["omega_min"] > lo_all) or
+                            (kw > o["omega_max"] - 0.005 and o["omega_max"] < hi_all)):
+        # on the edge of a narrowed window: the scale is outside it (a window around a
+        # first guess at another drive delay; simulated seed 9 was clipped at 0.94 for
+        # a true 1.07), so search the whole range
+        kw = search(lambda w: cost(kv, w, "w"), min(lo_all, o["omega_min"]),
+                    max(hi_all, o["omega_max"]), (0.04, 0.008, 0.002, 0.001))
+        o["omega_min"], o["omega_max"] = min(lo_all, o["omega_min"]), max(hi_all, o["omega_max"])
     if sets["v"].any() and fit_v:
         # straight stretches only: while turning the speed is confounded with the turn
         kv = search(lambda v: cost(v, kw, "v"), o["v_min"], o["v_max"],
