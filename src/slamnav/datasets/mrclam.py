@@ -89,13 +89,6 @@ AUTO_KEYS = _SCALE_KEYS + ("sigma_omega_frac",)
 #: of 1/5/20 s increments median 0.45 at 1.5; 2.0 to spare)
 SIGMA_OMEGA_FRAC_NOMINAL = 2.0
 
-
-def nominal_noise(keys) -> dict:
-    """The odometry noise options ``keys`` as numbers: the defaults, with the nominal
-    turn noise where the default is estimated per log (the reference of the
-    validation's "noise × N" copies, fixed so that they do not depend on the log)."""
-    return {k: float(SIGMA_OMEGA_FRAC_NOMINAL if DEFAULTS[k] == "auto" else DEFAULTS[k])
-            for k in keys}
 #: Unknown association (the defaults without --known-ids): JCBB at a 95 % gate,
 #: tentative landmarks promoted on their 2nd consistent sighting, then provisional until
 #: two more, fused by the consider update (it moves nothing but the landmark, so a wrong
@@ -120,6 +113,14 @@ SLAM_DEFAULTS = {"sigma_range_m": 0.15, "sigma_bearing_rad": 0.035, "fej": True,
                  "association": "jcbb", "gate_prob": 0.95, "tentative_after": 2,
                  "confirm_after": 3, "confirm_window": 0, "provisional_update": "consider",
                  "hypotheses": 8, "range_bias_std_m": 0.3}
+
+
+def nominal_noise(keys) -> dict:
+    """The odometry noise options ``keys`` as numbers: the defaults, with the nominal
+    turn noise where the default is estimated per log (the reference of the
+    validation's "noise × N" copies, fixed so that they do not depend on the log)."""
+    return {k: float(SIGMA_OMEGA_FRAC_NOMINAL if DEFAULTS[k] == "auto" else DEFAULTS[k])
+            for k in keys}
 
 
 def robots_in(folder) -> list[int]:
@@ -259,9 +260,9 @@ def resolve_scales(odo, sightings, opts) -> dict:
     Returns
     -------
     dict
-        ``omega_scale``, ``v_scale``, ``odom_lag_s``, ``odom_tau_s``, ``v_turn_coef``
-        (floats), ``estimated`` (keys estimated), ``source`` per key, and the
-        calibration's support counts when it ran.
+        ``omega_scale``, ``v_scale``, ``odom_lag_s``, ``odom_tau_s``, ``v_turn_coef``,
+        ``sigma_omega_frac`` (floats), ``estimated`` (keys estimated), ``source`` per
+        key, and the calibration's support counts when it ran.
     """
     auto = [k for k in _SCALE_KEYS if opts[k] == "auto"]
     out = {"estimated": auto, "source": {k: ("log" if k in auto else "option")
