@@ -124,6 +124,13 @@ def response(odo, lag_s=0.0, tau_s=0.0):
     return o
 
 
+def _sightings_in(odo, sightings):
+    """(t, range, bearing) rows time-sorted (stable), inside the odometry's span."""
+    sg = np.asarray(sightings, float).reshape(-1, 3)
+    sg = sg[np.argsort(sg[:, 0], kind="stable")]
+    return sg[(sg[:, 0] >= odo[0, 0]) & (sg[:, 0] <= odo[-1, 0])]
+
+
 def _pairs(t, max_dt):
     """Index pairs (i, j), t_i < t_j <= t_i + max_dt (t sorted)."""
     hi = np.searchsorted(t, t + max_dt, side="right")
@@ -231,13 +238,13 @@ def calibrate(odo, sightings, *, lag_s="auto", tau_s=0.0, turn_coef=0.0, noise=F
         fixed.update({k: max(0.0, float(v)) for k, v in best.items()})
         if kw0 is not None:
             options = dict(options, omega_min=cheap["omega_min"], omega_max=cheap["omega_max"])
-    out = fit_scales(response(odo, fixed["lag"], fixed["tau"]), sightings,
-                     turn_coef=turn_coef, **options)
+    executed = response(odo, fixed["lag"], fixed["tau"])
+    out = fit_scales(executed, sightings, turn_coef=turn_coef, **options)
     out["lag_s"] = round(float(fixed["lag"]), 3)
     out["tau_s"] = round(float(fixed["tau"]), 3)
     out["response_objective"] = {f"{k[0]:g},{k[1]:g}": v for k, v in sorted(tried.items())}
     if noise:
-        out.update(fit_turn_noise(response(odo, fixed["lag"], fixed["tau"]), sightings,
+        out.update(fit_turn_noise(executed, sightings,
                                   omega_scale=out["omega_scale"] or 1.0,
                                   v_scale=out["v_scale"] or 1.0,
                                   turn_coef=out["v_turn_coef"] or 0.0))
@@ -278,9 +285,7 @@ def fit_scales(odo, sightings, *, fit_v=True, turn_coef=0.0, omega_search="grid"
     o.pop("max_lag_s", None)
     o.pop("max_tau_s", None)
     odo = np.asarray(odo, float)
-    sg = np.asarray(sightings, float).reshape(-1, 3)
-    sg = sg[np.argsort(sg[:, 0], kind="stable")]
-    sg = sg[(sg[:, 0] >= odo[0, 0]) & (sg[:, 0] <= odo[-1, 0])]
+    sg = _sightings_in(odo, sightings)
     ts, r, b = sg[:, 0], sg[:, 1], sg[:, 2]
     I, J = _pairs(ts, max(o["max_dt_s"], o["straight_dt_s"]))
     fit_c = turn_coef == "auto"
@@ -436,9 +441,7 @@ def fit_turn_noise(odo, sightings, *, omega_scale, v_scale=1.0, turn_coef=0.0,
     """
     from scipy.optimize import minimize
     odo = np.asarray(odo, float)
-    sg = np.asarray(sightings, float).reshape(-1, 3)
-    sg = sg[np.argsort(sg[:, 0], kind="stable")]
-    sg = sg[(sg[:, 0] >= odo[0, 0]) & (sg[:, 0] <= odo[-1, 0])]
+    sg = _sightings_in(odo, sightings)
     max_dt = CALIBRATION_DEFAULTS["max_dt_s"] if max_dt_s is None else float(max_dt_s)
     out = {"sigma_omega_frac": None, "sigma_pair_b_rad": None, "pair_inlier_fraction": None,
            "noise_pairs": 0, "turning_noise_pairs": 0}
