@@ -176,6 +176,44 @@ def test_loader_rejects_bad_noise(sims, bad):
         load_dataset("mrclam", sims[(0.75, 1.0)], robot=1, sigma_omega_frac=bad)
 
 
+@pytest.fixture(scope="module")
+def curved_sim(tmp_path_factory):
+    """A drive that turns -0.05 rad per metre driven beyond its commands (unequal
+    wheels; MRCLAM's robots show -0.02…-0.07 driving straight, against Vicon)."""
+    d = tmp_path_factory.mktemp("curved")
+    write_mrclam_like(d, np.random.default_rng(11), omega_scale=0.9, duration_s=300.0,
+                      curvature_rad_m=-0.05)
+    return d
+
+
+def test_calibrate_finds_the_curvature_bias(curved_sim, sims):
+    c = calibrate(*_sightings(curved_sim), curvature="auto")
+    assert abs(c["curvature_rad_m"] + 0.05) < 0.008, c
+    assert abs(c["omega_scale"] / 0.9 - 1) < 0.03, c
+    # none where none is: the same search on a straight-driving robot
+    flat = calibrate(*_sightings(sims[(1.12, 0.9)]), curvature="auto")
+    assert abs(flat["curvature_rad_m"]) < 0.008, flat
+    # a given value is kept; the default (0) changes nothing in the other estimates
+    assert calibrate(*_sightings(curved_sim), curvature=-0.05)["curvature_rad_m"] == -0.05
+
+
+def test_loader_curvature_from_the_log_makes_the_odometry_closer(curved_sim):
+    auto = _odom_error(curved_sim, curvature_rad_m="auto")
+    none = _odom_error(curved_sim)                 # the default: 0
+    assert auto[1] < 0.9 * none[1], (auto, none)
+    cal = load_dataset("mrclam", curved_sim, robot=1,
+                       curvature_rad_m="auto").counts["calibration"]
+    assert "curvature_rad_m" in cal["estimated"] and abs(cal["curvature_rad_m"] + 0.05) < 0.008
+    given = load_dataset("mrclam", curved_sim, robot=1, curvature_rad_m=-0.05)
+    assert given.counts["calibration"]["curvature_rad_m"] == -0.05
+
+
+@pytest.mark.parametrize("bad", ["abc", 2.0, -1.5, float("inf")])
+def test_loader_rejects_bad_curvature(curved_sim, bad):
+    with pytest.raises(InputError, match="curvature_rad_m"):
+        load_dataset("mrclam", curved_sim, robot=1, curvature_rad_m=bad)
+
+
 def test_turn_noise_is_estimated_from_the_log(tmp_path):
     """sigma_omega_frac="auto": the turn noise of the loader's model (white, std per
     sample floor + f·|ω|) by maximum likelihood on the sighting pairs. A recording
@@ -256,6 +294,9 @@ def test_calibrate_command(sims, tmp_path, capsys):
     # and the turn noise (the simulated drive's command error is small: 5 %, 1 s)
     assert f"turn noise sigma_omega_frac {res['sigma_omega_frac']}" in text
     assert 0 < res["sigma_omega_frac"] < 1.0
+    # and the curvature bias (none simulated)
+    assert f"curvature bias curvature_rad_m {res['curvature_rad_m']}" in text
+    assert abs(res["curvature_rad_m"]) < 0.01
 
 
 def test_calibrate_command_bad_input_exit_2(tmp_path, capsys):

@@ -20,8 +20,11 @@ def command(what, path, robots, out):
     """Estimate the odometry scales (actual / commanded turn rate and speed), the
     drive's dead time and time constant and the turn noise from a log without ground
     truth or landmark ids: 'slamnav
-    calibrate mrclam PATH [--robot N]' or 'slamnav calibrate LOG'. Prints them and
-    writes them with --out."""
+    calibrate mrclam PATH [--robot N]' or 'slamnav calibrate LOG'. Also the curvature
+    bias (a turn per metre driven that the commands do not give, as unequal wheels
+    make). Prints them and writes them with --out."""
+    import math
+
     from .. import api
 
     results = api.calibrate(what, path, robots=robots, out=out)
@@ -30,6 +33,10 @@ def command(what, path, robots, out):
                    f"odom_lag_s {c['lag_s']}, odom_tau_s {c['tau_s']} "
                    f"({c.get('turning_inliers', 0)} sighting pairs through turns, "
                    f"{c.get('straight_inliers', 0)} on straight stretches)")
+        if c.get("curvature_rad_m") is not None:
+            click.echo(f"  curvature bias curvature_rad_m {c['curvature_rad_m']} (turn per metre "
+                       f"driven the commands do not give, "
+                       f"{math.degrees(c['curvature_rad_m']):+.1f} deg/m; from the straight pairs)")
         if c.get("sigma_omega_frac") is not None:
             click.echo(f"  turn noise sigma_omega_frac {c['sigma_omega_frac']} (std per "
                        f"sample / |omega|, white; from {c['turning_noise_pairs']} pairs "

@@ -29,6 +29,8 @@ DATASETS = {
 #: max_odom_interval_s = 0 would divide by zero); every other number must be >= 0
 POSITIVE_OPTIONS = ("max_odom_interval_s", "max_range_m", "no_return_m", "v_scale",
                     "omega_scale")
+#: Loader options with a sign (an offset or a bias; each loader checks its own range)
+SIGNED_OPTIONS = ("range_offset_m", "curvature_rad_m")
 
 
 def check_loader_options(options: dict) -> None:
@@ -53,7 +55,7 @@ def check_loader_options(options: dict) -> None:
             raise InputError(f"must be a finite number (got {v!r})", key=k)
         if k in POSITIVE_OPTIONS and not v > 0:
             raise InputError(f"must be > 0 (got {v!r})", key=k)
-        if v < 0:
+        if v < 0 and k not in SIGNED_OPTIONS:
             raise InputError(f"must be >= 0 (got {v!r})", key=k)
 
 

@@ -34,7 +34,7 @@ import numpy as np
 from ..geometry import wrap_angle
 
 __all__ = ["calibrate", "calibrate_log", "calibrate_mrclam", "fit_scales", "fit_turn_noise",
-           "CALIBRATION_DEFAULTS"]
+           "with_curvature", "CALIBRATION_DEFAULTS"]
 
 #: Tracking model: σ of the bearing and range residual of a pair (two sightings plus
 #: a short stretch of odometry), the truncation c², and the search ranges.
@@ -53,6 +53,7 @@ CALIBRATION_DEFAULTS = {
     "max_lag_s": 0.6,         # command lag searched (calibrate)
     "max_tau_s": 1.0,         # drive time constant searched (calibrate)
     "turn_coef_max": 2.5,     # speed lost per rad/s of turn, s/rad, searched
+    "curvature_max": 0.15,    # |κ|, rad per metre driven, searched (8.6°/m)
 }
 
 
@@ -70,6 +71,10 @@ class _Model:
         self.th_mid = th[:-1] + 0.5 * self.w * dt
         self.ts = t_s
         self.th_s = np.interp(t_s, t, th)
+        # distance travelled (k_v = 1): a curvature bias turns the robot κ rad per metre
+        sd = np.concatenate([[0.0], np.cumsum(self.v * dt)])
+        self.s_mid = sd[:-1] + 0.5 * self.v * dt
+        self.s_s = np.interp(t_s, t, sd)
         # positions on blocks of 5 samples (0.1 s on MRCLAM's grid): the heading's
         # change within a block is second order in the position, and 5x cheaper
         B = 5
@@ -79,18 +84,25 @@ class _Model:
         w = np.where(self.b_sv != 0, self.b_sv, 1.0)
         self.b_th = np.where(self.b_sv != 0, (sv * self.th_mid[:m].reshape(-1, B)).sum(axis=1) / w,
                              self.th_mid[:m].reshape(-1, B).mean(axis=1))
+        self.b_s = np.where(self.b_sv != 0, (sv * self.s_mid[:m].reshape(-1, B)).sum(axis=1) / w,
+                            self.s_mid[:m].reshape(-1, B).mean(axis=1))
         self.b_t = t[:m + 1:B]
-        self.tail = (self.v * dt)[m:], self.th_mid[m:], t[m:]
+        self.tail = (self.v * dt)[m:], self.th_mid[m:], t[m:], self.s_mid[m:]
 
-    def positions(self, kw):
+    def heading(self, kw, kappa=0.0):
+        """Modelled heading at the sighting times: k_ω · commanded + κ · distance."""
+        return kw * self.th_s + kappa * self.s_s
+
+    def positions(self, kw, kappa=0.0):
         """Positions (k_v = 1) at the sighting times."""
-        a = kw * self.b_th
+        a = kw * self.b_th + kappa * self.b_s
         x = np.concatenate([[0.0], np.cumsum(self.b_sv * np.cos(a))])
         y = np.concatenate([[0.0], np.cumsum(self.b_sv * np.sin(a))])
-        tv, tth, tt = self.tail
+        tv, tth, tt, ts_ = self.tail
         if tv.size:
-            x = np.concatenate([x, x[-1] + np.cumsum(tv * np.cos(kw * tth))])
-            y = np.concatenate([y, y[-1] + np.cumsum(tv * np.sin(kw * tth))])
+            ta = kw * tth + kappa * ts_
+            x = np.concatenate([x, x[-1] + np.cumsum(tv * np.cos(ta))])
+            y = np.concatenate([y, y[-1] + np.cumsum(tv * np.sin(ta))])
             tb = np.concatenate([self.b_t, tt[1:]])
         else:
             tb = self.b_t
@@ -142,17 +154,18 @@ def _pairs(t, max_dt):
     return I, J.astype(np.int64)
 
 
-def _residual_d2(model, I, J, r, b, kv, kw, pos, sb, sr):
-    nb, nr = _residuals(model, I, J, r, b, kv, kw, pos)
+def _residual_d2(model, I, J, r, b, kv, kw, pos, sb, sr, kappa=0.0):
+    nb, nr = _residuals(model, I, J, r, b, kv, kw, pos, kappa)
     return (nb / sb) ** 2 + (nr / sr) ** 2
 
 
-def _residuals(model, I, J, r, b, kv, kw, pos):
+def _residuals(model, I, J, r, b, kv, kw, pos, kappa=0.0):
     """Bearing and range residuals of pairs (I, J): sighting J against sighting I
-    carried along the odometry at scales (kv, kw)."""
+    carried along the odometry at scales (kv, kw) and curvature bias ``kappa``."""
     xs, ys = pos
-    th_i = kw * model.th_s[I]
-    dth = kw * (model.th_s[J] - model.th_s[I])
+    th = model.heading(kw, kappa)
+    th_i = th[I]
+    dth = th[J] - th[I]
     dx, dy = kv * (xs[J] - xs[I]), kv * (ys[J] - ys[I])
     c, s = np.cos(th_i), np.sin(th_i)
     ddx, ddy = c * dx + s * dy, -s * dx + c * dy          # in the frame at t_i
@@ -165,8 +178,8 @@ def _residuals(model, I, J, r, b, kv, kw, pos):
     return nb, nr
 
 
-def calibrate(odo, sightings, *, lag_s="auto", tau_s=0.0, turn_coef=0.0, noise=False,
-              **options):
+def calibrate(odo, sightings, *, lag_s="auto", tau_s=0.0, turn_coef=0.0, curvature=0.0,
+              noise=False, **options):
     """Estimate ``omega_scale``, ``v_scale``, the drive's response and the speed lost
     in turns from a log.
 
@@ -189,8 +202,9 @@ def calibrate(odo, sightings, *, lag_s="auto", tau_s=0.0, turn_coef=0.0, noise=F
         As :func:`fit_scales`.
     lag_s, tau_s : float or "auto"
         Dead time and time constant, s.
-    turn_coef : float or "auto"
-        As :func:`fit_scales`.
+    turn_coef, curvature : float or "auto"
+        As :func:`fit_scales` (the dead time and time constant are searched at
+        ``curvature`` 0 when it is "auto": it barely moves the pairs through turns).
     noise : bool
         Also estimate the turn noise at the fitted model (:func:`fit_turn_noise`).
 
@@ -209,7 +223,8 @@ def calibrate(odo, sightings, *, lag_s="auto", tau_s=0.0, turn_coef=0.0, noise=F
     fixed = {k: (0.0 if given[k] == "auto" else float(given[k])) for k in given}
     tried = {}
     if free:
-        cheap = dict(options, max_pairs=8000, fit_v=False, omega_search="bounded")
+        cheap = dict(options, max_pairs=8000, fit_v=False, omega_search="bounded",
+                     curvature=0.0 if curvature == "auto" else curvature)
         # the turn scale over the full range once; each value then searches near it
         kw0 = fit_scales(response(odo, 0.0, 0.2), sightings,
                          **dict(cheap, omega_search="grid"))["omega_scale"]
@@ -239,7 +254,8 @@ def calibrate(odo, sightings, *, lag_s="auto", tau_s=0.0, turn_coef=0.0, noise=F
         if kw0 is not None:
             options = dict(options, omega_min=cheap["omega_min"], omega_max=cheap["omega_max"])
     executed = response(odo, fixed["lag"], fixed["tau"])
-    out = fit_scales(executed, sightings, turn_coef=turn_coef, **options)
+    out = fit_scales(executed, sightings, turn_coef=turn_coef, curvature=curvature,
+                     **options)
     out["lag_s"] = round(float(fixed["lag"]), 3)
     out["tau_s"] = round(float(fixed["tau"]), 3)
     out["response_objective"] = {f"{k[0]:g},{k[1]:g}": v for k, v in sorted(tried.items())}
@@ -247,11 +263,13 @@ def calibrate(odo, sightings, *, lag_s="auto", tau_s=0.0, turn_coef=0.0, noise=F
         out.update(fit_turn_noise(executed, sightings,
                                   omega_scale=out["omega_scale"] or 1.0,
                                   v_scale=out["v_scale"] or 1.0,
-                                  turn_coef=out["v_turn_coef"] or 0.0))
+                                  turn_coef=out["v_turn_coef"] or 0.0,
+                                  curvature=out["curvature_rad_m"] or 0.0))
     return out
 
 
-def fit_scales(odo, sightings, *, fit_v=True, turn_coef=0.0, omega_search="grid", **options):
+def fit_scales(odo, sightings, *, fit_v=True, turn_coef=0.0, curvature=0.0,
+               omega_search="grid", **options):
     """Estimate ``omega_scale`` and ``v_scale`` from odometry commands and sightings.
 
     Parameters
@@ -265,6 +283,10 @@ def fit_scales(odo, sightings, *, fit_v=True, turn_coef=0.0, omega_search="grid"
     turn_coef : float or "auto"
         The speed lost in turns (:func:`turn_speed_factor`); "auto" fits it on the
         pairs through turns, after the scales, on [0, ``turn_coef_max``].
+    curvature : float or "auto"
+        A turn of κ rad per metre driven that the commands do not give (unequal wheel
+        radii make a robot curve when commanded straight); "auto" fits it on the
+        straight pairs, after the speed scale, on [−``curvature_max``, +``curvature_max``].
     omega_search : {"grid", "bounded"}
         The turn scale by nested grids (robust to several minima), or by bounded Brent
         search to 5e-4 (a few times cheaper; for a narrow range around a known value).
@@ -274,7 +296,8 @@ def fit_scales(odo, sightings, *, fit_v=True, turn_coef=0.0, omega_search="grid"
     Returns
     -------
     dict
-        ``omega_scale``, ``v_scale`` (actual / commanded), ``v_turn_coef``, ``pairs`` (candidates),
+        ``omega_scale``, ``v_scale`` (actual / commanded), ``v_turn_coef``,
+        ``curvature_rad_m`` (κ; None when fitted with no straight pair), ``pairs`` (candidates),
         ``inliers`` (pairs with d² < c² at the estimate), ``turning_inliers`` (those
         with a commanded heading change > 0.1 rad: the support of ``omega_scale``),
         ``objective_per_pair`` and the settings used. ``omega_scale`` is None when no
@@ -290,6 +313,8 @@ def fit_scales(odo, sightings, *, fit_v=True, turn_coef=0.0, omega_search="grid"
     I, J = _pairs(ts, max(o["max_dt_s"], o["straight_dt_s"]))
     fit_c = turn_coef == "auto"
     c_now = 0.0 if fit_c else float(turn_coef)
+    fit_k = curvature == "auto"
+    k_now = 0.0 if fit_k else float(curvature)
     models = {}
 
     def model_c(c):
@@ -326,18 +351,21 @@ def fit_scales(odo, sightings, *, fit_v=True, turn_coef=0.0, omega_search="grid"
     sb, sr, c2 = o["sigma_b_rad"], o["sigma_r_m"], o["trunc_d2"]
     cache = {}
 
-    def pos(kw, c):
-        k = (round(kw, 6), round(c, 6))
+    def pos(kw, c, kappa=None):
+        kappa = k_now if kappa is None else kappa
+        k = (round(kw, 6), round(c, 6), round(kappa, 7))
         if k not in cache:
-            cache[k] = model_c(c).positions(kw)
+            cache[k] = model_c(c).positions(kw, kappa)
         return cache[k]
 
     sub = {k: (I[m], J[m]) for k, m in sets.items()}
 
-    def cost(kv, kw, which, c=None):
+    def cost(kv, kw, which, c=None, kappa=None):
         c = c_now if c is None else c
+        kappa = k_now if kappa is None else kappa
         Ii, Jj = sub[which]
-        d2 = _residual_d2(model, Ii, Jj, r, b, kv, kw, pos(kw, c), sb, sr)
+        d2 = _residual_d2(model_c(c), Ii, Jj, r, b, kv, kw, pos(kw, c, kappa), sb, sr,
+                          kappa)
         return float(np.sum(np.minimum(d2, c2)))
 
     def search(f, lo, hi, steps):
@@ -354,7 +382,8 @@ def fit_scales(odo, sightings, *, fit_v=True, turn_coef=0.0, omega_search="grid"
     out = {"pairs": int(I.size), "settings": o}
     turning = sets["w"] & (dth_c > 0.1)
     if not (sets["w"].any() or sets["v"].any()):
-        out.update(omega_scale=None, v_scale=None, v_turn_coef=None, inliers=0, turning_inliers=0,
+        out.update(omega_scale=None, v_scale=None, v_turn_coef=None,
+                   curvature_rad_m=None if fit_k else k_now, inliers=0, turning_inliers=0,
                    straight_inliers=0, objective_all=float(c2))
         return out
     kv = kw = 1.0
@@ -379,6 +408,14 @@ def fit_scales(odo, sightings, *, fit_v=True, turn_coef=0.0, omega_search="grid"
         # straight stretches only: while turning the speed is confounded with the turn
         kv = search(lambda v: cost(v, kw, "v"), o["v_min"], o["v_max"],
                     (0.02, 0.004, 0.001))
+    if sets["v"].any() and fit_k:
+        # on the straight pairs the bearings drift by κ per metre; then the speed again
+        k_now = search(lambda k: cost(kv, kw, "v", kappa=k), -o["curvature_max"],
+                       o["curvature_max"], (0.01, 0.002, 0.0005))
+        if fit_v:
+            kv = search(lambda v: cost(v, kw, "v"), max(o["v_min"], kv - 0.04),
+                        min(o["v_max"], kv + 0.04), (0.004, 0.001))
+    if sets["v"].any() and (fit_v or fit_k):
         if sets["w"].any():
             kw = search(lambda w: cost(kv, w, "w"), max(o["omega_min"], kw - 0.02),
                         min(o["omega_max"], kw + 0.02), (0.002, 0.001))
@@ -388,11 +425,13 @@ def fit_scales(odo, sightings, *, fit_v=True, turn_coef=0.0, omega_search="grid"
                        (0.1, 0.02, 0.005))
         kw = search(lambda w: cost(kv, w, "w"), max(o["omega_min"], kw - 0.04),
                     min(o["omega_max"], kw + 0.04), (0.004, 0.001))
-    d2 = _residual_d2(model, I, J, r, b, kv, kw, pos(kw, c_now), sb, sr)
-    d2a = _residual_d2(model, I0, J0, r, b, kv, kw, pos(kw, c_now), sb, sr)
+    fin = model_c(c_now)
+    d2 = _residual_d2(fin, I, J, r, b, kv, kw, pos(kw, c_now), sb, sr, k_now)
+    d2a = _residual_d2(fin, I0, J0, r, b, kv, kw, pos(kw, c_now), sb, sr, k_now)
     out["objective_all"] = float(np.mean(np.minimum(d2a, c2))) if d2a.size else 0.0
     inl = d2 < c2
     out.update(omega_scale=round(kw, 3), v_scale=round(kv, 3), v_turn_coef=round(c_now, 3),
+               curvature_rad_m=round(k_now, 4),
                inliers=int((inl & sets["w"]).sum()),
                turning_inliers=int((inl & turning).sum()),
                straight_inliers=int((inl & sets["v"]).sum()),
@@ -403,11 +442,13 @@ def fit_scales(odo, sightings, *, fit_v=True, turn_coef=0.0, omega_search="grid"
             out["v_turn_coef"] = None
     if out["straight_inliers"] == 0:
         out["v_scale"] = None
+        if fit_k:
+            out["curvature_rad_m"] = None
     return out
 
 
 def fit_turn_noise(odo, sightings, *, omega_scale, v_scale=1.0, turn_coef=0.0,
-                   sigma_omega_radps=0.05, max_dt_s=None, range_gate_m=1.0):
+                   curvature=0.0, sigma_omega_radps=0.05, max_dt_s=None, range_gate_m=1.0):
     """The turn-rate noise of the odometry, from the log: ``sigma_omega_frac`` of the
     loader's model (std per sample = ``sigma_omega_radps`` + frac·|ω|, white).
 
@@ -430,7 +471,7 @@ def fit_turn_noise(odo, sightings, *, omega_scale, v_scale=1.0, turn_coef=0.0,
         (t, v, ω) as the drive executes them (:func:`response` applied), unscaled.
     sightings : ndarray, shape (M, 3)
         (t, range, bearing), time-sorted, no ids.
-    omega_scale, v_scale, turn_coef : float
+    omega_scale, v_scale, turn_coef, curvature : float
         The fitted odometry model.
 
     Returns
@@ -452,7 +493,9 @@ def fit_turn_noise(odo, sightings, *, omega_scale, v_scale=1.0, turn_coef=0.0,
     model = _Model(o, sg[:, 0], turn_coef)
     I, J = _pairs(sg[:, 0], max_dt)
     kw = float(omega_scale)
-    nb, nr = _residuals(model, I, J, sg[:, 1], sg[:, 2], 1.0, kw, model.positions(kw))
+    kap = float(curvature) / float(v_scale)     # κ is per metre of unscaled command
+    nb, nr = _residuals(model, I, J, sg[:, 1], sg[:, 2], 1.0, kw, model.positions(kw, kap),
+                        kap)
     # Σ over the samples between the two sightings of p·Δt and of |ω| p Δt, ω² p Δt
     t = o[:, 0]
     dt = np.diff(t)
@@ -485,6 +528,23 @@ def fit_turn_noise(odo, sightings, *, omega_scale, v_scale=1.0, turn_coef=0.0,
     return out
 
 
+def with_curvature(cal: dict, odo, sightings, turn_coef=0.0) -> dict:
+    """``cal`` (a :func:`calibrate` result, kept as it is: the loader's default model
+    has no curvature bias) plus the curvature bias fitted at its drive model and
+    turn scale, at the speed scale 1 the loader keeps by default (the two trade off
+    through the straight pairs' parallax: Dataset 2 robot 4 gives -0.043 rad/m at 1,
+    -0.026 at its fitted 1.15): ``curvature_rad_m`` (None without straight pairs),
+    what ``--loader curvature_rad_m=auto`` applies."""
+    kw = cal.get("omega_scale")
+    if kw is None:
+        return dict(cal, curvature_rad_m=None)
+    o = response(np.asarray(odo, float), cal["lag_s"], cal["tau_s"])
+    k = fit_scales(o, sightings, fit_v=False, turn_coef=turn_coef, curvature="auto",
+                   omega_search="bounded", omega_min=max(0.3, kw - 0.05),
+                   omega_max=kw + 0.05)
+    return dict(cal, curvature_rad_m=k["curvature_rad_m"])
+
+
 def calibrate_log(path) -> dict:
     """:func:`calibrate` on an event log: ODOM held over its span as (t, v, ω), OBS as
     (t, range, bearing); ids and any TRUTH are not used.
@@ -512,7 +572,9 @@ def calibrate_log(path) -> dict:
     if len(odo) < 2 or not obs:
         raise InputError("need ODOM records and OBS records to calibrate", path=str(path))
     odo.append((t_prev, 0.0, 0.0))
-    return calibrate(np.array(odo), np.array(obs), lag_s="auto", tau_s="auto", noise=True)
+    odo, obs = np.array(odo), np.array(obs)
+    return with_curvature(calibrate(odo, obs, lag_s="auto", tau_s="auto", noise=True),
+                          odo, obs)
 
 
 def calibrate_mrclam(folder, robots=()) -> dict:
@@ -545,6 +607,8 @@ def calibrate_mrclam(folder, robots=()) -> dict:
         subj = np.array([b2s.get(int(b), -1) for b in mea[:, 1]], int)
         m = mea[np.isin(subj, lm_s)]
         # the loader's drive model: time constant from the log, the robots' turn loss
-        out[f"robot{r}"] = calibrate(odo, m[:, [0, 2, 3]], lag_s="auto", tau_s="auto",
-                                     turn_coef=DEFAULTS["v_turn_coef"], noise=True)
+        sg = m[:, [0, 2, 3]]
+        c = calibrate(odo, sg, lag_s="auto", tau_s="auto",
+                      turn_coef=DEFAULTS["v_turn_coef"], noise=True)
+        out[f"robot{r}"] = with_curvature(c, odo, sg, turn_coef=DEFAULTS["v_turn_coef"])
     return out

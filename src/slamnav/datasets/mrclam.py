@@ -64,6 +64,7 @@ DEFAULTS = {
     "odom_lag_s": "auto",         # a command acts this much later; "auto" = from the log
     "odom_tau_s": "auto",         # the drive's time constant; "auto" = from the log
     "v_turn_coef": 1.14,          # speed lost in turns, v·(1 - c·|ω|), s/rad; "auto" = from the log
+    "curvature_rad_m": 0.0,       # turn per metre driven the commands miss; "auto" = from the log
     "erratum_tol_m": 0.5,         # sightings this close (median) count as "on" a landmark
     "fix_erratum": 1.0,           # 0 = report only
     # the camera's "range" is a depth along its axis (a pinhole camera sees size ∝ 1/depth):
@@ -82,7 +83,8 @@ DEFAULTS = {
 #: 5, known ids: heading NEES median 738, RMS 1.81 m); with FEJ the median is 1.2 and
 #: the RMS 0.78 m (every robot improves; see docs/benchmarks.md).
 #: options that may be "auto" (estimated from the log)
-_SCALE_KEYS = ("v_scale", "omega_scale", "odom_lag_s", "odom_tau_s", "v_turn_coef")
+_SCALE_KEYS = ("v_scale", "omega_scale", "odom_lag_s", "odom_tau_s", "v_turn_coef",
+               "curvature_rad_m")
 AUTO_KEYS = _SCALE_KEYS + ("sigma_omega_frac",)
 #: ``sigma_omega_frac`` where the log has nothing to estimate it from (no sighting
 #: pairs through a turn): the value measured against Vicon on Dataset 1 (heading NEES
@@ -275,7 +277,7 @@ def resolve_scales(odo, sightings, opts) -> dict:
         # applied): at none, the fit sees less turn than commanded at every turn's start
         fit_only = lag == 0 and tau == 0
         c = calibrate(odo, sightings, lag_s="auto" if fit_only else lag, tau_s=tau,
-                      turn_coef=opts["v_turn_coef"],
+                      turn_coef=opts["v_turn_coef"], curvature=opts["curvature_rad_m"],
                       fit_v=opts["v_scale"] == "auto")
         out["fitted_lag_s"], out["fitted_tau_s"] = c["lag_s"], c["tau_s"]
         out.update({k: c[k] for k in ("pairs", "inliers", "turning_inliers",
@@ -296,7 +298,7 @@ def resolve_scales(odo, sightings, opts) -> dict:
         from .calibration import fit_turn_noise
         n = fit_turn_noise(response(odo, out["odom_lag_s"], out["odom_tau_s"]), sightings,
                            omega_scale=out["omega_scale"], v_scale=out["v_scale"],
-                           turn_coef=out["v_turn_coef"],
+                           turn_coef=out["v_turn_coef"], curvature=out["curvature_rad_m"],
                            sigma_omega_radps=opts["sigma_omega_radps"])
         out.update({k: n[k] for k in ("sigma_pair_b_rad", "pair_inlier_fraction",
                                       "noise_pairs", "turning_noise_pairs")})
@@ -345,6 +347,9 @@ def load(path, *, robot: int = 1, known_ids: bool = False, **options) -> Dataset
     for k in ("fix_erratum", "range_is_depth"):        # switches
         if opts[k] not in (0, 1):
             raise InputError(f"must be 0 or 1 (got {opts[k]!r})", key=k)
+    if opts["curvature_rad_m"] != "auto" and not -1.0 <= opts["curvature_rad_m"] <= 1.0:
+        raise InputError(f"must be in [-1, 1] rad/m (got {opts['curvature_rad_m']!r})",
+                         key="curvature_rad_m")
     if not -1.0 <= opts["range_offset_m"] <= 1.0:
         raise InputError(f"must be in [-1, 1] m (got {opts['range_offset_m']!r})",
                          key="range_offset_m")
@@ -445,6 +450,7 @@ def load(path, *, robot: int = 1, known_ids: bool = False, **options) -> Dataset
     dt = np.diff(grid)
     v, w = odo[idx, 1] * cal["v_scale"], odo[idx, 2] * cal["omega_scale"]
     v = v * turn_speed_factor(odo[idx, 2], cal["v_turn_coef"])
+    w = w + cal["curvature_rad_m"] * v / cal["v_scale"]     # κ per metre of command
     s, dth = v * dt, w * dt
     deltas = arc_increment(s, dth)
     period = float(np.median(np.diff(odo[:, 0])))

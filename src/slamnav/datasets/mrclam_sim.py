@@ -10,7 +10,8 @@ which the loader drops). The odometry file holds the COMMANDS; the robot actuall
 at ``omega_scale`` × the commanded turn rate and ``v_scale`` × the commanded speed (plus
 noise), ``odom_lag_s`` after the command's stamp, through a first-order response with
 time constant ``drive_tau_s``, losing ``v_turn_coef`` · |ω| of its speed in turns (as
-MRCLAM's robots do), none of which the file says. Range noise is heavy-tailed: Gaussian
+MRCLAM's robots do) and turning ``curvature_rad_m`` per metre driven (unequal wheels),
+none of which the file says. Range noise is heavy-tailed: Gaussian
 plus a fraction ``gross_frac`` of gross errors (uniform ±``gross_m``). With
 ``range_is_depth`` the logged "range" is the depth along the camera axis, as MRCLAM's
 camera logs it, and ``range_offset_m`` is a constant range error of the camera.
@@ -53,6 +54,9 @@ SIM_DEFAULTS = {
     "odom_lag_s": 0.0,           # a command acts this long after its time stamp
     "drive_tau_s": 0.0,          # first-order response of the drive to the commands
     "v_turn_coef": 0.0,          # speed lost in turns: v·max(0, 1 - c·|ω|)
+    # a turn of this many rad per metre driven that the commands do not give (unequal
+    # wheels; MRCLAM's robots, against Vicon, straight: -0.02…-0.07)
+    "curvature_rad_m": 0.0,
     # 1 = log the depth along the camera axis, distance × cos(bearing), as MRCLAM's
     # camera does (a range from the barcode's apparent size); 0 = the distance
     "range_is_depth": 1.0,
@@ -115,6 +119,7 @@ def _drive(rng, o, start, n):
         ve, we = ve + g * (v - ve), we + g * (w - we)
         v, w = ve * max(0.0, 1.0 - o["v_turn_coef"] * abs(we)), we
         va, wa = v * o["v_scale"] * (1 + ev), w * o["omega_scale"] * (1 + ew)
+        wa += o["curvature_rad_m"] * va
         x = x + np.array([va * math.cos(x[2] + 0.5 * wa * _DT) * _DT,
                           va * math.sin(x[2] + 0.5 * wa * _DT) * _DT, wa * _DT])
         x[2] = wrap_angle(x[2])
