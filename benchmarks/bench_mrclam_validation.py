@@ -95,6 +95,14 @@ def _f(v, fmt=".2f"):
     return "-" if v is None else format(v, fmt)
 
 
+def _assoc(row):
+    """Association against the true ids: precision / wrong / duplicate landmarks."""
+    if row.get("association.precision") is None:
+        return "-"
+    return (f"{row['association.precision']:.3f} / {row['association.wrong']} / "
+            f"{row['association.duplicates']}")
+
+
 def main(argv=None):
     from slamnav.datasets.mrclam import robots_in
 
@@ -127,8 +135,9 @@ def main(argv=None):
     overrides = {k: _value(v) for k, v in _kv(a.set).items()}
     modes = [m for m in (True, False) if a.only is None or (a.only == "known") == m]
     print("| recording | robot | association | ATE, m | aligned ATE, m | DR ATE, m | landmarks |"
-          " pose NEES median | in 95 % band | ω scale | v scale | range bias, m | s |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+          " pose NEES median | in 95 % band | ω scale | v scale | range bias, m |"
+          " association: precision / wrong / duplicates | s |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     rows = []
     for folder, label, pert in runs:
         robots = robots_in(folder) if a.robots is None else [int(r) for r in
@@ -153,7 +162,7 @@ def main(argv=None):
                       f"{row.get('calibration.v_scale', '-')} | "
                       f"{_f(row.get('range_bias_m'), '+.3f')}"
                       f"{' (beyond prior)' if row.get('range_bias_beyond_prior') else ''} | "
-                      f"{row['wall_s']:.1f} |")
+                      f"{_assoc(row)} | {row['wall_s']:.1f} |")
                 sys.stdout.flush()
     if a.json:
         Path(a.json).write_text(json.dumps(rows, indent=1, default=str))

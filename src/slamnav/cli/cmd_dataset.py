@@ -87,6 +87,10 @@ def command(name, path, out, robot, known_ids, association, sigma_range, sigma_b
         if rb["beyond_prior"]:
             line += (f" (beyond 2σ of its prior {rb['prior_std_m']:g} m: the calibration ran"
                      " away, do not trust this run's covariances)")
+    sc = m.get("association_scores")
+    if sc and sc.get("precision") is not None:      # against the dataset's own ids
+        line += (f"; association {100 * sc['precision']:.1f} % right ({sc['wrong']} wrong, "
+                 f"{sc['duplicates']} duplicate landmarks, against the true ids)")
     line += (f"; SLAM {m['slam_wall_s']:.1f} s (CPU {m['slam_cpu_s']:.1f} s), total "
              f"{m['total_wall_s']:.1f} s -> {out}")
     if not quiet:

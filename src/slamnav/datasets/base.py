@@ -96,6 +96,11 @@ class Dataset:
         Distance driven according to odometry, m.
     signatures : ndarray, shape (n_obs,), optional
         Per-OBS signature in record order (Victoria Park: trunk diameter, m).
+    obs_ids : ndarray, shape (n_obs,) int, optional
+        The landmark each OBS really saw, in record order (−1: unknown), when the
+        dataset knows it but the OBS do not carry it (unknown association): never
+        given to the filter, only to score its decisions
+        (:func:`slamnav.metrics.association_scores`).
     scans : dict, optional
         Raw laser scans for an occupancy grid (``scans.npz``): ``t`` (S,) s on the
         records' clock, ``angles`` (S, B) rad in the laser frame, ``ranges`` (S, B) m
@@ -115,6 +120,7 @@ class Dataset:
     distance_m: float = 0.0
     signatures: np.ndarray | None = None
     scans: dict | None = None
+    obs_ids: np.ndarray | None = None
 
     @property
     def n_odom(self) -> int:

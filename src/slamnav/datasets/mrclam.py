@@ -468,10 +468,15 @@ def load(path, *, robot: int = 1, known_ids: bool = False, **options) -> Dataset
     obs = [Obs(float(t), float(r), float(b), int(sj) if known_ids else None)
            for (t, _, r, b), sj in zip(m, ms)]
     records = params_from(SLAM_DEFAULTS) + merge_by_time(odoms, obs)
+    # the true subject per OBS in record order, to score an unknown-ids run's decisions
+    subj_of = {id(o): int(sj) for o, sj in zip(obs, ms)}
+    obs_ids = None if known_ids else np.array(
+        [subj_of[id(r)] for r in records if isinstance(r, Obs)], dtype=np.int64)
     gsel = (gt[:, 0] >= t_start) & (gt[:, 0] <= t_end)
     truth = GroundTruth(gt[gsel, 0], gt[gsel, 1:3], gt[gsel, 3], lm_s.copy(), lm_xy, "vicon")
     if not swaps:
         notes.append("erratum check: no swapped landmark rows found")
     return Dataset("mrclam", str(folder), records, truth, t_start, gt[0, 1:4].copy(),
                    slam_defaults=dict(SLAM_DEFAULTS), counts=counts, notes=tuple(notes),
-                   duration_s=t_end - t_start, distance_m=float(np.sum(np.abs(s))))
+                   duration_s=t_end - t_start, distance_m=float(np.sum(np.abs(s))),
+                   obs_ids=obs_ids)

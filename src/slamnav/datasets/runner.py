@@ -136,6 +136,12 @@ def run_dataset(ds: Dataset, settings: SlamSettings, *, progress=None,
                    filter_counts={k: (int(v) if isinstance(v, (int, np.integer)) else v)
                                   for k, v in run.counts.items()},
                    loader=ds.report())
+    if ds.obs_ids is not None and getattr(run, "assignments", None) is not None \
+            and len(run.assignments) == len(ds.obs_ids):
+        # how right the association was, against the dataset's own ids (not the filter's)
+        from ..metrics import association_scores
+        t_obs = np.array([r.t for r in ds.records if isinstance(r, Obs)])
+        metrics["association_scores"] = association_scores(ds.obs_ids, run.assignments, t_obs)
     rb = run.summary.get("range_bias") if run.summary else None
     if rb is not None:      # the range bias estimated from the log (range_bias_std_m)
         metrics["range_bias_m"] = float(rb["estimate_m"])

@@ -282,7 +282,9 @@ def validation_metrics(res) -> dict:
         :data:`NEES3_BAND`), ``dead_reckoning.ate_rmse_m`` / ``.ate_aligned_rmse_m``, the
         odometry scales used (``calibration.*``), the range bias estimated
         (``range_bias_m``, ``range_bias_std_m``, ``range_bias_beyond_prior``: when the
-        filter has that state),
+        filter has that state), the association's scores against the dataset's own
+        ids (``association.precision``, ``.wrong``, ``.duplicates``, ``.impure``,
+        ``.first_wrong_t``: unknown association on a dataset that knows them),
         ``observations``, ``duration_s``, ``distance_m``.
     """
     m = res.metrics
@@ -309,6 +311,10 @@ def validation_metrics(res) -> dict:
     for k in ("range_bias_m", "range_bias_std_m", "range_bias_beyond_prior"):
         if k in m:
             row[k] = m[k]
+    sc = m.get("association_scores")
+    if sc:      # unknown association scored against the dataset's own ids
+        for k in ("precision", "wrong", "duplicates", "impure", "first_wrong_t"):
+            row[f"association.{k}"] = sc[k]
     row["observations"] = int((m.get("filter_counts") or {}).get("obs", 0))
     row["duration_s"] = float(ds.duration_s)
     row["distance_m"] = float(ds.distance_m)

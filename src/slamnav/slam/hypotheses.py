@@ -350,7 +350,7 @@ def drive_bank(ekf: EkfSlam, steps: Iterable, t0: float, snapshot_every: int | N
         The best hypothesis' whole history (two rows at one time: the later).
     """
     from .run import PredictStep, ScanStep
-    bank = HypothesisBank(ekf)
+    bank = HypothesisBank(ekf, keep_scans=True)     # the decisions, for scoring them
     bank.hyps[0].seg.rows.append((t0, ekf.pose_view.copy(), ekf.pose_cov_view.copy()))
     for st in steps:
         if type(st) is PredictStep:

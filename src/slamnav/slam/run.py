@@ -12,7 +12,7 @@ import numpy as np
 from ..config.slam import SlamSettings
 from ..errors import InputError
 from ..types import Obs, Odom, Param
-from .ekf import DEFAULT_SIGMA_BEARING_RAD, DEFAULT_SIGMA_RANGE_M, EkfSlam
+from .ekf import DEFAULT_SIGMA_BEARING_RAD, DEFAULT_SIGMA_RANGE_M, EkfSlam, decision_ids
 
 __all__ = ["SlamRun", "run_slam", "resolve_settings", "PARAM_KEYS", "iter_steps",
            "drive", "PredictStep", "ScanStep", "PoseRow"]
@@ -49,6 +49,10 @@ class SlamRun:
         JSON-ready: counts, timing, resolved settings.
     full_state, full_cov : ndarray
         Final x_a and P_a (for NEES of the whole state).
+    assignments : ndarray, shape (M,) int, optional
+        Unknown association: the landmark id each OBS (in record order) was fused
+        into, −1 for none (tentative, clutter, dropped); the best hypothesis' with a
+        bank. None with known ids. Scored by :func:`slamnav.metrics.association_scores`.
     """
     times: np.ndarray
     poses: np.ndarray
@@ -65,6 +69,7 @@ class SlamRun:
     full_state: np.ndarray | None = None
     full_cov: np.ndarray | None = None
     full_ids: np.ndarray | None = None
+    assignments: np.ndarray | None = None
 
     def __repr__(self) -> str:  # short: a notebook cell showing a run must not print MBs
         t = f"{self.times[0]:g}..{self.times[-1]:g} s" if len(self.times) else "empty"
@@ -208,7 +213,7 @@ def iter_steps(records, progress: Callable[[int, int], None] | None = None,
 
 
 def drive(ekf: EkfSlam, steps: Iterable, rows: int, t0: float,
-          snapshot_every: int | None = None):
+          snapshot_every: int | None = None, assign: list | None = None):
     """Run ``ekf`` over :func:`iter_steps` output; the pose track and map snapshots.
 
     Parameters
@@ -225,7 +230,9 @@ def drive(ekf: EkfSlam, steps: Iterable, rows: int, t0: float,
     Returns
     -------
     times (T,), poses (T, 3), covs (T, 3, 3), snapshots : list
-        T ≤ ``rows``: the start row, then one per :class:`PoseRow`.
+        T ≤ ``rows``: the start row, then one per :class:`PoseRow`. With ``assign``
+        (a list) and unknown association, each scan's landmark id per observation
+        (−1 none) is appended to it.
     """
     known = ekf.settings.association == "known"
     times = np.empty(rows)
@@ -240,7 +247,9 @@ def drive(ekf: EkfSlam, steps: Iterable, rows: int, t0: float,
         if type(st) is PredictStep:
             ekf.predict(st.odom)
         elif type(st) is ScanStep:
-            ekf.update(st.t, st.z, st.ids if known else None)
+            dec = ekf.update(st.t, st.z, st.ids if known else None)
+            if assign is not None and not known:
+                assign.append(decision_ids(dec, len(st.z)))
             if snapshot_every and ekf.counts["scans"] % snapshot_every == 0:
                 snaps.append((st.t, *ekf.landmarks()))
         else:
@@ -250,6 +259,10 @@ def drive(ekf: EkfSlam, steps: Iterable, rows: int, t0: float,
             poses[row] = ekf.pose_view
             covs[row] = ekf.pose_cov_view
     return times[:row + 1].copy(), poses[:row + 1].copy(), covs[:row + 1].copy(), snaps
+
+
+def _concat_ids(parts) -> np.ndarray:
+    return np.concatenate(parts).astype(np.int64) if parts else np.zeros(0, np.int64)
 
 
 def range_bias_summary(b: float, std: float, prior_std: float) -> dict:
@@ -311,9 +324,13 @@ def run_slam(records: Iterable, settings: SlamSettings | None = None,
         times, poses, covs, snaps, bank = drive_bank(
             ekf, iter_steps(records, progress, len(records)), t0, snapshot_every)
         ekf = bank.best
+        assignments = _concat_ids([ids for ids, _ in bank.hyps[0].seg.scan_history()])
     else:
-        times, poses, covs, snaps = drive(ekf, iter_steps(records, progress, len(records)),
-                                          n_odom + 1, t0, snapshot_every)
+        parts: list = []
+        times, poses, covs, snaps = drive(
+            ekf, iter_steps(records, progress, len(records)), n_odom + 1, t0, snapshot_every,
+            assign=parts)
+        assignments = None if s.association == "known" else _concat_ids(parts)
     ids, means, mcovs = ekf.landmarks()
     if snapshot_every:
         snaps.append((ekf.t, ids, means, mcovs))
@@ -345,4 +362,4 @@ def run_slam(records: Iterable, settings: SlamSettings | None = None,
                    map_covs=mcovs, nis=np.asarray(ekf.nis), nis_t=np.asarray(ekf.nis_t),
                    counts=counts, settings=s, snapshots=snaps, summary=summary,
                    full_state=b.state[cols].copy(), full_cov=b.cov[np.ix_(cols, cols)].copy(),
-                   full_ids=b.ids[keep].copy())
+                   full_ids=b.ids[keep].copy(), assignments=assignments)
