@@ -306,6 +306,13 @@ def slam_metrics(run, truth_t, truth_poses, world, obs_true_ids, known: bool,
         "time_s": float(run.times[-1] - run.times[0]),
         "collided": bool(collided),
     }
+    asg = getattr(run, "assignments", None)
+    if not known and asg is not None and len(asg) == len(ids):
+        # the association's decisions against the simulator's ids (false alarms: none)
+        from ..metrics import association_scores
+        sc = association_scores(ids, asg)
+        for k in ("precision", "wrong", "duplicates", "impure"):
+            metrics[f"association.{k}"] = sc[k]
     series = {"nees_t": nees_t, "nees": nees,
               "err_t": e.t, "pos_err": pos_err,
               "nis_t": np.asarray(run.nis_t, float), "nis": np.asarray(run.nis, float)}
