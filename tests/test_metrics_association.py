@@ -71,3 +71,25 @@ def test_unknown_ids_run_is_scored_against_the_datasets_ids(sim, hypotheses):
     assert known.obs_ids is None
     kres = run_dataset(known, dataset_settings(known, known_ids=True))
     assert "association_scores" not in kres.metrics and kres.run.assignments is None
+
+
+def test_slam_on_a_log_with_ids_scores_its_own_association(tmp_path, capsys):
+    """`slamnav slam LOG --association jcbb --truth T` on a log written with the true
+    ids (`simulate --with-ids`): the run ignores them, the scores use them."""
+    from slamnav.cli.main import main
+
+    sim = tmp_path / "sim"
+    assert main(["simulate", "thesis-20", "--out", str(sim), "--seed", "1", "--with-ids",
+                 "--set", "duration_s=40", "-q", "--no-figures"]) == 0
+    out = tmp_path / "slam"
+    assert main(["slam", str(sim / "log.txt"), "--association", "jcbb", "--truth",
+                 str(sim / "truth.txt"), "--out", str(out)]) == 0
+    assert "% right" in capsys.readouterr().out
+    import json
+    sc = json.loads((out / "metrics.json").read_text())["association_scores"]
+    assert sc["n_scored"] > 500 and sc["precision"] > 0.95
+    # with the ids used (known association) there is nothing to score
+    out2 = tmp_path / "slam2"
+    assert main(["slam", str(sim / "log.txt"), "--association", "known", "--truth",
+                 str(sim / "truth.txt"), "--out", str(out2)]) == 0
+    assert "association_scores" not in json.loads((out2 / "metrics.json").read_text())

@@ -118,8 +118,25 @@ class SlamResult:
         ev.scores["association"] = self.settings.association
         if seen:
             ev.scores["landmarks_observed_true"] = len(seen)
+        sc = self._association_scores()
+        if sc is not None:
+            ev.scores["association_scores"] = sc
         self.evaluation, self.reference = ev, ref
         return ev
+
+    def _association_scores(self):
+        """The run's decisions against the ids its log's OBS carry (a log written with
+        ``simulate --with-ids``) when it chose its own association; else None."""
+        from .metrics import association_scores
+        from .types import Obs
+        asg = getattr(self.run, "assignments", None)
+        if asg is None or self.settings.association == "known":
+            return None
+        obs = [r for r in self._records if isinstance(r, Obs)]
+        if len(obs) != len(asg) or not any(r.id is not None for r in obs):
+            return None
+        ids = [-1 if r.id is None else int(r.id) for r in obs]
+        return association_scores(ids, asg, [r.t for r in obs])
 
     def plot_map(self, truth: bool = True):
         """The map and path figure (true landmarks and path too when evaluated).

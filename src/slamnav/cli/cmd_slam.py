@@ -138,4 +138,12 @@ def _fmt_metrics(m) -> str:
             f"RPE {f('rpe_trans_rmse_m', ' m')} / {f('rpe_rot_rmse_rad', ' rad')} per 1 m, "
             f"final error {f('final_position_error_m', ' m')}, "
             f"mean pose NEES {f('mean_pose_nees')}, map RMSE {f('map_rmse_m', ' m')}, "
-            f"spurious landmarks {f('spurious_landmarks')}")
+            f"spurious landmarks {f('spurious_landmarks')}" + _fmt_association(m))
+
+
+def _fmt_association(m) -> str:
+    sc = m.get("association_scores")
+    if not sc or sc.get("precision") is None:
+        return ""
+    return (f", association {100 * sc['precision']:.1f} % right ({sc['wrong']} wrong, "
+            f"{sc['duplicates']} duplicate landmarks, against the log's ids)")
