@@ -51,8 +51,9 @@ def main(argv=None):
     study = resolve_mrclam_sim(None, overrides)
     rows = []
     print("| seed | ω scale true / est | v scale true / est | lag true / est, s | "
-          "τ true / est, s | turn coef true / est | RMS, m | DR RMS, m | landmarks | ok |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+          "τ true / est, s | turn coef true / est | RMS, m | DR RMS, m | landmarks | "
+          "association precision / wrong (first at, s) | ok |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for seed in range(a.first_seed, a.first_seed + a.seeds):
         m = run_dataset_kind(study, seed, None).metrics
         kw, kv, lag = m["sim.omega_scale"], m["sim.v_scale"], m["sim.odom_lag_s"]
@@ -61,13 +62,18 @@ def main(argv=None):
         ok = m["ate_rmse_m"] <= 0.5 and m["landmarks_mapped"] <= 20
         rows.append({"seed": seed, "omega_scale": kw, "v_scale": kv, "lag": lag, "est": est,
                      "rmse_m": m["ate_rmse_m"], "dr_rmse_m": m["dead_reckoning.ate_rmse_m"],
-                     "landmarks": m["landmarks_mapped"], "ok": ok})
+                     "landmarks": m["landmarks_mapped"], "ok": ok,
+                     "precision": m.get("association.precision"),
+                     "wrong": m.get("association.wrong")})
+        pr, fw = m.get("association.precision"), m.get("association.first_wrong_t")
+        assoc = "-" if pr is None else (f"{pr:.4f} / {m['association.wrong']}"
+                                        + ("" if fw is None else f" ({fw:.1f})"))
         print(f"| {seed} | {kw:.3f} / {est['omega_scale']:.3f} | {kv:.3f} / "
               f"{est['v_scale']:.3f} | {lag:.2f} / {est['fitted_lag_s'] or 0.0:.2f} | "
               f"{m.get('sim.drive_tau_s', 0.0):.2f} / {est['odom_tau_s'] or 0.0:.2f} | "
               f"{m.get('sim.v_turn_coef', 0.0):.2f} / {est['v_turn_coef'] or 0.0:.2f} | "
               f"{m['ate_rmse_m']:.2f} | {m['dead_reckoning.ate_rmse_m']:.2f} | "
-              f"{m['landmarks_mapped']} | {'yes' if ok else 'NO'} |")
+              f"{m['landmarks_mapped']} | {assoc} | {'yes' if ok else 'NO'} |")
         sys.stdout.flush()
     rm = np.array([r["rmse_m"] for r in rows])
     lm = np.array([r["landmarks"] for r in rows])
