@@ -8,6 +8,13 @@ import click
 from ._options import out_file
 
 
+def _unresolved(sigma_b) -> str:
+    # the ML puts the pairs' own bearing noise at ~0 when the odometry noise floor
+    # (sigma_omega_radps) already explains them: say so rather than print 3e-10
+    return ", not resolved: the odometry's noise floor explains the pairs" \
+        if sigma_b is not None and sigma_b < 1e-4 else ""
+
+
 @click.command(name="calibrate")
 @click.argument("what", type=click.Path(path_type=str))
 @click.argument("path", required=False, type=click.Path(path_type=str))
@@ -40,7 +47,8 @@ def command(what, path, robots, out):
         if c.get("sigma_omega_frac") is not None:
             click.echo(f"  turn noise sigma_omega_frac {c['sigma_omega_frac']} (std per "
                        f"sample / |omega|, white; from {c['turning_noise_pairs']} pairs "
-                       f"through turns; pair bearing noise {c['sigma_pair_b_rad']} rad)")
+                       f"through turns; pair bearing noise {c['sigma_pair_b_rad']:.3g} rad"
+                       f"{_unresolved(c['sigma_pair_b_rad'])})")
     if what == "mrclam" and len(results) == 1:
         c = next(iter(results.values()))
         if c["omega_scale"] is not None and c["v_scale"] is not None:

@@ -523,7 +523,7 @@ def fit_turn_noise(odo, sightings, *, omega_scale, v_scale=1.0, turn_coef=0.0,
                 for f0 in (0.3, 1.0, 3.0)), key=lambda r: r.fun)
     f, lsb, lo = best.x
     out.update(sigma_omega_frac=round(abs(float(f)), 3),
-               sigma_pair_b_rad=round(math.exp(float(lsb)), 5),
+               sigma_pair_b_rad=float(f"{math.exp(float(lsb)):.3g}"),   # 3 significant digits
                pair_inlier_fraction=round(1.0 / (1.0 + math.exp(-float(lo))), 3))
     return out
 
