@@ -533,8 +533,10 @@ def with_curvature(cal: dict, odo, sightings, turn_coef=0.0) -> dict:
     has no curvature bias) plus the curvature bias fitted at its drive model and
     turn scale, at the speed scale 1 the loader keeps by default (the two trade off
     through the straight pairs' parallax: Dataset 2 robot 4 gives -0.043 rad/m at 1,
-    -0.026 at its fitted 1.15): ``curvature_rad_m`` (None without straight pairs),
-    what ``--loader curvature_rad_m=auto`` applies."""
+    -0.026 at its fitted 1.15): ``curvature_rad_m`` (None without straight pairs).
+    ``--loader curvature_rad_m=auto`` fits it inside :func:`calibrate` instead, the
+    turn scale re-fitted after it, so its value differs a little (Dataset 1 robot 5:
+    -0.085 rad/m here, -0.0875 there)."""
     kw = cal.get("omega_scale")
     if kw is None:
         return dict(cal, curvature_rad_m=None)
