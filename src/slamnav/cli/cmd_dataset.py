@@ -87,6 +87,9 @@ def command(name, path, out, robot, known_ids, association, sigma_range, sigma_b
         if rb["beyond_prior"]:
             line += (f" (beyond 2σ of its prior {rb['prior_std_m']:g} m: the calibration ran"
                      " away, do not trust this run's covariances)")
+    ts = res.run.summary.get("turn_scale") if res.run.summary else None
+    if ts is not None:
+        line += f"; turn scale {ts['estimate']:.3f} ± {ts['std']:.3f}"
     sc = m.get("association_scores")
     if sc and sc.get("precision") is not None:      # against the dataset's own ids
         line += (f"; association {100 * sc['precision']:.1f} % right ({sc['wrong']} wrong, "

@@ -190,6 +190,17 @@ class SlamSettings(Settings):
         the map (self-calibration: every range is read as distance + b, prior mean 0;
         :mod:`slamnav.slam.kernels.range_bias`). 0 = no such state (the default);
         the estimate is in ``summary.json`` (``range_bias``). EKF only.
+    turn_scale_std : float
+        Prior σ of a turn-scale error e estimated as a state (self-calibration of the
+        odometry's turn rate: every increment's dθ is taken as (1 + e)·dθ, prior mean
+        0); 0 = no such state (the default). The estimate is in ``summary.json``
+        (``turn_scale``). EKF only.
+    turn_scale_walk : float
+        σ of e's random walk per √s (a scale that drifts: floor, load, battery); 0 =
+        a constant scale.
+    turn_scale_split : bool
+        Two turn-scale states, one for left turns (dθ > 0) and one for right turns
+        (a drive whose wheels or motors differ).
     initial_capacity : int
         Landmarks the covariance buffer holds before it grows (doubling).
     backend : {"ekf", "isam2", "batch"}
@@ -240,6 +251,9 @@ class SlamSettings(Settings):
     initial_pose_std: tuple[float, float, float] = (0.0, 0.0, 0.0)
     min_range_m: float = Field(1e-3, ge=0)
     range_bias_std_m: float = Field(0.0, ge=0, le=10)
+    turn_scale_std: float = Field(0.0, ge=0, le=1)
+    turn_scale_walk: float = Field(0.0, ge=0, le=1)
+    turn_scale_split: bool = False
     initial_capacity: int = Field(64, ge=1)
     backend: Literal["ekf", "isam2", "batch"] = "ekf"
     smoother: SmootherSettings = SmootherSettings()

@@ -147,6 +147,10 @@ def run_dataset(ds: Dataset, settings: SlamSettings, *, progress=None,
         metrics["range_bias_m"] = float(rb["estimate_m"])
         metrics["range_bias_std_m"] = float(rb["std_m"])
         metrics["range_bias_beyond_prior"] = bool(rb["beyond_prior"])
+    ts = run.summary.get("turn_scale") if run.summary else None
+    if ts is not None:      # the turn scale estimated as a state (turn_scale_std)
+        metrics["turn_scale"] = float(ts["estimate"])
+        metrics["turn_scale_std"] = float(ts["std"])
     return DatasetRun(ds, settings, run, metrics, dr_t, dr_p)
 
 

@@ -282,7 +282,8 @@ def validation_metrics(res) -> dict:
         :data:`NEES3_BAND`), ``dead_reckoning.ate_rmse_m`` / ``.ate_aligned_rmse_m``, the
         odometry scales used (``calibration.*``), the range bias estimated
         (``range_bias_m``, ``range_bias_std_m``, ``range_bias_beyond_prior``: when the
-        filter has that state), the association's scores against the dataset's own
+        filter has that state), the turn scale estimated (``turn_scale``,
+        ``turn_scale_std``: with ``turn_scale_std`` > 0), the association's scores against the dataset's own
         ids (``association.precision``, ``.wrong``, ``.duplicates``, ``.impure``,
         ``.first_wrong_t``: unknown association on a dataset that knows them),
         ``observations``, ``duration_s``, ``distance_m``.
@@ -308,7 +309,8 @@ def validation_metrics(res) -> dict:
               "v_turn_coef"):
         if k in cal:
             row[f"calibration.{k}"] = cal[k]
-    for k in ("range_bias_m", "range_bias_std_m", "range_bias_beyond_prior"):
+    for k in ("range_bias_m", "range_bias_std_m", "range_bias_beyond_prior",
+              "turn_scale", "turn_scale_std"):
         if k in m:
             row[k] = m[k]
     sc = m.get("association_scores")

@@ -24,6 +24,12 @@ kept in buffers with spare capacity that double when full.
   state, kept last (index 3 + 2n); :mod:`.kernels.range_bias` adds its terms around
   the kernels. The public views (``state``, ``cov``, ``belief()``) stay the pose and
   the map; :attr:`EkfSlam.range_bias` is (b, σ_b).
+* turn-scale option (``turn_scale_std``): the odometry's dθ read as (1 + e)·dθ, with
+  e a state (a random walk with ``turn_scale_walk``) kept after the bias, at the
+  very end. The measurements do not see e, so every update kernel runs unchanged;
+  predict keeps P_r,e exact (O(1)) and the deferred cross block gains one running
+  vector: P_rm ← Π P_rm + h P_em with h ← G h + (0, 0, dθ) per prediction.
+  :attr:`EkfSlam.turn_scale` is (1 + e, σ_e).
 """
 
 from __future__ import annotations
@@ -174,7 +180,12 @@ class EkfSlam:
         # range bias b (self-calibration, ``range_bias_std_m``): one more state, kept
         # last (index 3 + 2n), so the landmark layout and the kernels stay as they are
         self._nb = 1 if s.range_bias_std_m > 0 else 0
-        cap = 3 + 2 * s.initial_capacity + self._nb
+        # turn-scale error e (``turn_scale_std``): after the bias, the very last state
+        # (two with ``turn_scale_split``: left turns, then right turns)
+        self._ns = (2 if s.turn_scale_split else 1) if s.turn_scale_std > 0 else 0
+        self._walk2 = s.turn_scale_walk ** 2
+        self._nt = self._nb + self._ns
+        cap = 3 + 2 * s.initial_capacity + self._nt
         self._x = np.zeros(cap)
         self._P = np.zeros((cap, cap))
         # FEJ: landmark positions the Jacobians are taken at (their first estimates),
@@ -186,6 +197,8 @@ class EkfSlam:
         self._P[:3, :3] = np.diag(np.square(s.initial_pose_std))
         if self._nb:
             self._P[3, 3] = s.range_bias_std_m ** 2
+        for k in range(self._ns):
+            self._P[3 + self._nb + k, 3 + self._nb + k] = s.turn_scale_std ** 2
         self._n = 0
         self._ids = np.zeros(s.initial_capacity, dtype=np.int64)
         self._seen = np.zeros(s.initial_capacity, dtype=np.int64)   # sightings
@@ -193,6 +206,8 @@ class EkfSlam:
         self._slot_of: dict[int, int] = {}
         self._next_id = 0
         self._ab = [0.0, 0.0]     # deferred predict Jacobian of P_rm (see predict)
+        # and its turn-scale columns, 3 per scale (flat floats: copy() shares no item)
+        self._h = [0.0] * (3 * self._ns)
         self._dirty = False
         self._lower_ok = True     # lower triangle of P mirrors the upper one
         self._scan = 0
@@ -262,13 +277,37 @@ class EkfSlam:
 
     @property
     def _N(self) -> int:
-        """Active block of the buffers: 3 + 2n, plus 1 with a range-bias state."""
-        return 3 + 2 * self._n + self._nb
+        """Active block of the buffers: 3 + 2n, plus the bias and turn-scale states."""
+        return 3 + 2 * self._n + self._nt
 
     @property
     def _jb(self) -> int:
         """Index of the range bias (valid with ``range_bias_std_m`` > 0)."""
         return 3 + 2 * self._n
+
+    @property
+    def _je(self) -> int:
+        """Index of the (first) turn-scale error e (valid with ``turn_scale_std`` > 0)."""
+        return 3 + 2 * self._n + self._nb
+
+    @property
+    def turn_scales(self) -> list[tuple[float, float]]:
+        """The turn-scale estimates [(1 + e, σ_e)]: one, or with ``turn_scale_split``
+        two (left turns, right turns); [] without that state."""
+        je = self._je
+        return [(1.0 + float(self._x[je + k]),
+                 math.sqrt(max(float(self._P[je + k, je + k]), 0.0)))
+                for k in range(self._ns)]
+
+    @property
+    def turn_scale(self) -> tuple[float, float] | None:
+        """The turn-scale estimate (1 + e, σ_e), or None without that state (with
+        ``turn_scale_split``: the left turns'; :attr:`turn_scales` has both).
+
+        Every odometry increment's dθ is taken as (1 + e)·dθ (``turn_scale_std`` > 0:
+        e is a state, estimated from the sightings; a random walk with
+        ``turn_scale_walk``)."""
+        return self.turn_scales[0] if self._ns else None
 
     @property
     def range_bias(self) -> tuple[float, float] | None:
@@ -365,10 +404,17 @@ class EkfSlam:
         d = odom.delta
         Pd = odom.cov if odom.cov is not None else odometry_cov(d, **self._noise)
         x = self._x
+        dth = float(d[2])
+        if self._ns:
+            # the turn scale of this increment (split: left or right): ∂θ'/∂e_k = dθ
+            k = 1 if self._ns == 2 and dth < 0.0 else 0
+            je = self._je
+            jk = je + k
+            dth *= 1.0 + float(x[jk])
         # the shared motion model g = x_r ⊕ x_δ with its Jacobians (thesis §2.3), on
         # floats: G = I + u e₃ᵀ with u = (ua, ub, 0), G_δ = rot(φ) with (c, s)
         x0, x1, x2, ua, ub, c, s = odometry_step(float(x[0]), float(x[1]), float(x[2]),
-                                                 float(d[0]), float(d[1]), float(d[2]))
+                                                 float(d[0]), float(d[1]), dth)
         if self._xl is not None:
             # FEJ: the Jacobian takes the displacement from the PREDICTED previous
             # position, p(k+1|k) - p(k|k-1): the updates' correction c is added back.
@@ -387,7 +433,7 @@ class EkfSlam:
                     # 2e5 steps with P_θθ = 0.05)
                     c2p = (cx * cx + cy * cy) * ptt
                     lim = float(self._P[0, 0] + self._P[1, 1])
-                    f = 1.0 if c2p <= lim else math.sqrt(lim / c2p)
+                    f = 1.0 if c2p <= lim else math.sqrt(max(lim, 0.0) / c2p)
                     if f < 1.0:
                         self.counts["fej_clipped"] += 1
                     ua -= f * cy
@@ -411,9 +457,36 @@ class EkfSlam:
         r01 = c * s * (q00 - q11) + (c * c - s * s) * q01
         r02 = c * q02 - s * q12
         r12 = s * q02 + c * q12
+        if self._ns:
+            # with e_k: P_r += G P_rk hᵀ + h (G P_rk)ᵀ + h hᵀ P_kk, h = (0, 0, dθ);
+            # P_rj ← G P_rj + h P_kj for every scale j (kept exact: _flush leaves those
+            # columns alone)
+            g = float(d[2])
+            P = self._P
+            dt = float(odom.t) - self.t
+            for j in range(je, je + self._ns):
+                pkj = float(P[min(jk, j), max(jk, j)])
+                q0 = float(P[0, j]) + ua * float(P[2, j])
+                q1 = float(P[1, j]) + ub * float(P[2, j])
+                q2 = float(P[2, j])
+                if j == jk:
+                    n02 += g * q0
+                    n12 += g * q1
+                    p22 += 2.0 * g * q2 + g * g * pkj
+                ce = (q0, q1, q2 + g * pkj)
+                P[:3, j] = ce
+                P[j, :3] = ce
+                if dt > 0.0:
+                    P[j, j] += self._walk2 * dt
+            # the landmark columns' share, deferred: h_j ← G h_j (+ (0, 0, dθ) for k)
+            h = self._h
+            for i in range(0, 3 * self._ns, 3):
+                h[i] += ua * h[i + 2]
+                h[i + 1] += ub * h[i + 2]
+            h[3 * k + 2] += g
         Pr[:] = ((n00 + r00, n01 + r01, n02 + r02), (n01 + r01, n11 + r11, n12 + r12),
                  (n02 + r02, n12 + r12, p22 + q22))
-        if self._n or self._nb:
+        if self._n or self._nt:
             self._ab[0] += ua
             self._ab[1] += ub
             self._dirty = True
@@ -452,7 +525,22 @@ class EkfSlam:
         if not self._dirty:
             return
         a, b = self._ab
-        self._kb.flush_cross(self._P, self._N, a, b)
+        P, N = self._P, self._N
+        if self._ns:
+            je, ns = self._je, self._ns
+            pre = P[:3, je:je + ns].copy()  # exact already (see predict)
+            self._kb.flush_cross(P, N, a, b)
+            # + Σ h_k P_km: e_k's column from the upper triangle, then P_re put back
+            for k in range(ns):
+                col = P[3:N, je + k].copy()
+                col[je + k - 2:] = P[je + k, je + k + 1:N]
+                P[:3, 3:N] += np.outer(self._h[3 * k:3 * k + 3], col)
+            P[3:N, 2] = P[2, 3:N]           # column 2 below the robot block stays exact
+            P[:3, je:je + ns] = pre
+            P[je:je + ns, :3] = pre.T
+            self._h = [0.0] * (3 * ns)
+        else:
+            self._kb.flush_cross(P, N, a, b)
         self._ab = [0.0, 0.0]
         self._dirty = False
         self._lower_ok = False      # columns 0, 1 below the robot block: not written
@@ -785,7 +873,7 @@ class EkfSlam:
                         self._lower_ok = False
                     else:
                         d2[a:b] = self._kb.fused_update_upper(
-                            self._x, self._P, self.dim, sl, zg, self.R, self._offset_arr,
+                            self._x, self._P, self._N, sl, zg, self.R, self._offset_arr,
                             self._xl)
                         self._lower_ok = False
                 except (np.linalg.LinAlgError, FloatingPointError, ZeroDivisionError) as e:
@@ -883,7 +971,7 @@ class EkfSlam:
     def _grow(self):
         cap_l = self._ids.size
         new_l = 2 * cap_l
-        cap = 3 + 2 * new_l + self._nb
+        cap = 3 + 2 * new_l + self._nt
         N = self._N
         P = np.zeros((cap, cap))
         P[:N, :N] = self._P[:N, :N]
@@ -908,14 +996,19 @@ class EkfSlam:
         N = self.dim
         P, x = self._P, self._x
         r, b = float(z[0]), float(z[1])
+        nt = self._nt
+        if nt:
+            # the bias and the turn scale move from N to N + 2, behind the new
+            # landmark; the landmark is made from the distance r − b, so it depends on
+            # b too (G_b below)
+            B = P[N:N + nt, N:N + nt].copy()
+            B = np.triu(B) + np.triu(B, 1).T
+            x[N + 2:N + 2 + nt] = x[N:N + nt]
+            P[:N, N + 2:N + 2 + nt] = P[:N, N:N + nt]
+            P[N + 2:N + 2 + nt, :N] = P[:N, N:N + nt].T
+            P[N + 2:N + 2 + nt, N + 2:N + 2 + nt] = B
+        jb, je = N + 2, N + 2 + self._nb
         if self._nb:
-            # the bias moves from N to N + 2, behind the new landmark; the landmark is
-            # made from the distance r − b, so it depends on b too (G_b below)
-            jb = N + 2
-            x[jb] = x[N]
-            P[:N, jb] = P[:N, N]
-            P[jb, :N] = P[:N, N]
-            P[jb, jb] = P[N, N]
             r -= float(x[jb])
         c, s = math.cos(x[2]), math.sin(x[2])
         if self._offset is None:
@@ -944,6 +1037,12 @@ class EkfSlam:
             Pll += t + t.T + np.outer(Gb, Gb) * P[jb, jb]
             P[N:N + 2, jb] = cb
             P[jb, N:N + 2] = cb
+        for j in range(je, je + self._ns):
+            ce = Gx @ P[:3, j]                                   # Cov(m, e)
+            if self._nb:
+                ce = ce + Gb * P[jb, j]
+            P[N:N + 2, j] = ce
+            P[j, N:N + 2] = ce
         P[N:N + 2, :N] = cross
         P[:N, N:N + 2] = cross.T
         P[N:N + 2, N:N + 2] = 0.5 * (Pll + Pll.T)
@@ -1018,8 +1117,8 @@ class EkfSlam:
         keep = np.array([int(self._ids[s]) not in drop for s in range(n)])
         ks = np.flatnonzero(keep)
         cols = np.concatenate([[0, 1, 2], (3 + 2 * ks[:, None] + np.arange(2)).ravel()]).astype(int)
-        if self._nb:
-            cols = np.append(cols, self._jb)        # the bias stays last
+        if self._nt:                                # the bias and the turn scale stay last
+            cols = np.append(cols, self._jb + np.arange(self._nt))
         m = cols.size
         self._P[:m, :m] = self._P[np.ix_(cols, cols)]
         self._x[:m] = self._x[cols]

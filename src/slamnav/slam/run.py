@@ -351,6 +351,14 @@ def run_slam(records: Iterable, settings: SlamSettings | None = None,
     rb = ekf.range_bias
     if rb is not None:
         summary["range_bias"] = range_bias_summary(rb[0], rb[1], s.range_bias_std_m)
+    ts = ekf.turn_scales
+    if ts:                  # the odometry's turn scale(s) estimated as a state
+        summary["turn_scale"] = {"estimate": ts[0][0], "std": ts[0][1],
+                                 "prior_std": float(s.turn_scale_std),
+                                 "walk_per_sqrt_s": float(s.turn_scale_walk)}
+        if len(ts) == 2:    # turn_scale_split: "estimate" and "std" are the left turns'
+            summary["turn_scale"]["per_direction"] = {
+                side: {"estimate": k, "std": sd} for side, (k, sd) in zip(("left", "right"), ts)}
     if bank is not None:
         summary["hypotheses"] = {**bank.stats, "final": len(bank.hyps),
                                  "log_likelihood": [h.score for h in bank.hyps]}
