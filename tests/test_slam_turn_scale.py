@@ -372,3 +372,53 @@ def test_split_scales_follow_each_direction():
     assert e.turn_scale == (kl, sl)
     k1, s1 = run(False).turn_scale
     assert 0.95 < k1 < 1.1 and s1 < 0.02
+
+
+def _turn_log(k_true=1.1, steps=300):
+    from slamnav.types import Obs
+    rng = np.random.default_rng(0)
+    recs, x = [], np.zeros(3)
+    L = rng.uniform(-8, 8, (15, 2))
+    for k in range(steps):
+        d = np.array([0.1, 0.0, 0.03])
+        x = _g(x, d, k_true - 1.0)
+        recs.append(Odom(k * 0.1 + 0.05, d, np.diag([1e-4, 2.5e-5, 1e-4])))
+        dx = L - x[:2]
+        r = np.hypot(dx[:, 0], dx[:, 1])
+        for j in np.flatnonzero(r < 6):
+            recs.append(Obs(k * 0.1 + 0.05, float(r[j] + rng.normal(0, 0.05)),
+                            float(wrap_angle(math.atan2(dx[j, 1], dx[j, 0]) - x[2])), int(j)))
+    return recs
+
+
+@pytest.mark.parametrize("line,key", [("turn_scale_std = -0.1", "turn_scale_std"),
+                                      ("turn_scale_walk = nan", "turn_scale_walk"),
+                                      ("turn_scale_split = 3", "turn_scale_split")])
+def test_cli_refuses_bad_values_with_one_line(tmp_path, capsys, line, key):
+    from slamnav.cli.main import main
+    from slamnav.io.eventlog import write_log
+    log = tmp_path / "log.txt"
+    write_log(log, _turn_log(steps=5))
+    cfg = tmp_path / "ts.toml"
+    cfg.write_text(line + "\n")
+    rc = main(["slam", str(log), "--out", str(tmp_path / "r"), "-q", "--association",
+               "known", "--config", str(cfg)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and key in err[0]
+    assert not (tmp_path / "r" / "summary.json").exists()
+
+
+def test_cli_writes_the_estimate(tmp_path):
+    import json
+    from slamnav.cli.main import main
+    from slamnav.io.eventlog import write_log
+    log = tmp_path / "log.txt"
+    write_log(log, _turn_log())
+    cfg = tmp_path / "ts.toml"
+    cfg.write_text("turn_scale_std = 0.2\nturn_scale_split = true\n")
+    assert main(["slam", str(log), "--out", str(tmp_path / "r"), "-q", "--association",
+                 "known", "--config", str(cfg)]) == 0
+    est = json.loads((tmp_path / "r" / "summary.json").read_text())["turn_scale"]
+    assert abs(est["estimate"] - 1.1) < 4 * est["std"] and est["std"] < 0.03
+    assert set(est["per_direction"]) == {"left", "right"}
+    assert est["per_direction"]["left"]["estimate"] == est["estimate"]
