@@ -9,6 +9,7 @@ import pytest
 from scipy import stats
 
 from kernel_refs import NB
+from slam_refs import observe
 from slamnav.config.slam import SlamSettings
 from slamnav.geometry import wrap_angle
 from slamnav.geometry.numdiff import numerical_jacobian
@@ -180,13 +181,8 @@ def _drive(seed, sb, b_true=0.2, kernels="numpy", steps=300, fej=True, **kw):
         c, sn = math.cos(x[2]), math.sin(x[2])
         x = np.array([x[0] + d[0] * c, x[1] + d[0] * sn, x[2] + d[2]])
         e.predict(Odom(k * 0.1, d + rng.multivariate_normal(np.zeros(3), Q), Q))
-        dx = L - x[:2]
-        r = np.hypot(dx[:, 0], dx[:, 1])
-        vis = np.flatnonzero(r < 6)
-        z = np.c_[r[vis] + b_true + rng.normal(0, 0.1, vis.size),
-                  wrap_angle(np.arctan2(dx[vis, 1], dx[vis, 0]) - x[2]
-                             + rng.normal(0, 0.02, vis.size))]
-        e.update(k * 0.1, z, ids=vis.tolist())
+        vis = np.flatnonzero(np.hypot(*(L - x[:2]).T) < 6)
+        e.update(k * 0.1, observe(rng, L, x, vis, range_bias=b_true), ids=vis.tolist())
     err = e.pose - x
     err[2] = wrap_angle(err[2])
     return e, err
@@ -369,28 +365,16 @@ def test_smoothers_estimate_the_bias(backend, reject):
                                        ("11", "less than or equal to 10"),
                                        ('"abc"', "number")])
 def test_cli_refuses_bad_values_with_one_line(tmp_path, capsys, value, msg):
-    from slamnav.cli.main import main
-    from slamnav.io.eventlog import write_log
-    log = tmp_path / "log.txt"
-    write_log(log, _bias_log(steps=5))
-    cfg = tmp_path / "bias.toml"
-    cfg.write_text(f"range_bias_std_m = {value}\n")
-    rc = main(["slam", str(log), "--out", str(tmp_path / "r"), "-q", "--association",
-               "known", "--config", str(cfg)])
-    err = capsys.readouterr().err.strip().splitlines()
+    from slam_refs import slam_with_config
+    rc, err, summ = slam_with_config(tmp_path, _bias_log(steps=5),
+                                     f"range_bias_std_m = {value}\n", capsys)
     assert rc == 2 and len(err) == 1 and "range_bias_std_m" in err[0] and msg in err[0]
-    assert not (tmp_path / "r" / "summary.json").exists()
+    assert summ is None
 
 
 def test_cli_writes_the_estimate(tmp_path):
-    import json
-    from slamnav.cli.main import main
-    from slamnav.io.eventlog import write_log
-    log = tmp_path / "log.txt"
-    write_log(log, _bias_log())
-    cfg = tmp_path / "bias.toml"
-    cfg.write_text("range_bias_std_m = 0.3\n")
-    assert main(["slam", str(log), "--out", str(tmp_path / "r"), "-q", "--association",
-                 "known", "--config", str(cfg)]) == 0
-    est = json.loads((tmp_path / "r" / "summary.json").read_text())["range_bias"]
+    from slam_refs import slam_with_config
+    rc, _, summ = slam_with_config(tmp_path, _bias_log(), "range_bias_std_m = 0.3\n")
+    assert rc == 0
+    est = summ["range_bias"]
     assert abs(est["estimate_m"] - 0.2) < 4 * est["std_m"]

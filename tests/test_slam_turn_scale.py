@@ -10,6 +10,7 @@ import pytest
 from scipy import stats
 
 from kernel_refs import NB
+from slam_refs import observe
 from slamnav.config.slam import SlamSettings
 from slamnav.geometry import wrap_angle
 from slamnav.geometry.numdiff import numerical_jacobian
@@ -218,13 +219,9 @@ def _drive(seed, std, k_true=1.15, steps=400, fej=False, walk=0.0, **kw):
         if k % 3:
             continue
         dx = L - x[:2]
-        r = np.hypot(dx[:, 0], dx[:, 1])
-        vis = np.flatnonzero((r < 5) & (np.abs(wrap_angle(np.arctan2(dx[:, 1], dx[:, 0])
-                                                          - x[2])) < 0.6))
-        z = np.c_[r[vis] + rng.normal(0, 0.1, vis.size),
-                  wrap_angle(np.arctan2(dx[vis, 1], dx[vis, 0]) - x[2]
-                             + rng.normal(0, 0.02, vis.size))]
-        e.update(k * 0.1, z, ids=vis.tolist())
+        vis = np.flatnonzero((np.hypot(dx[:, 0], dx[:, 1]) < 5) & (np.abs(wrap_angle(
+            np.arctan2(dx[:, 1], dx[:, 0]) - x[2])) < 0.6))         # a ±34° camera
+        e.update(k * 0.1, observe(rng, L, x, vis), ids=vis.tolist())
     err = e.pose - x
     err[2] = wrap_angle(err[2])
     return e, err
@@ -286,31 +283,47 @@ def test_the_bank_estimates_the_scale():
     assert abs(k - 1.15) < 4 * sk and sk < 0.05
 
 
+def _circle(seed, steps, dtheta, k_of, **kw):
+    """Known ids among 20 landmarks; the increment k's dθ is ``dtheta(k)``, the robot
+    turns ``k_of(k, dθ)`` × it. Returns the filter."""
+    rng = np.random.default_rng(seed)
+    L = rng.uniform(-8, 8, (20, 2))
+    e = EkfSlam(SlamSettings(association="known", sigma_range_m=0.1,
+                             sigma_bearing_rad=0.02, turn_scale_std=0.2, **kw))
+    x = np.zeros(3)
+    for k in range(steps):
+        d = np.array([0.1, 0.0, dtheta(k)])
+        x = _g(x, d, k_of(k, d[2]) - 1.0)
+        e.predict(Odom(k * 0.1, d, np.diag([1e-4, 2.5e-5, 1e-5])))
+        vis = np.flatnonzero(np.hypot(*(L - x[:2]).T) < 6)
+        e.update(k * 0.1, observe(rng, L, x, vis), ids=vis.tolist())
+    return e
+
+
 def test_the_walk_lets_a_changed_scale_be_followed():
     """The scale jumps from 1.15 to 0.9 halfway: with a walk the filter follows it,
     without one its σ has shrunk and it lags (the test can fail)."""
     def run(walk):
-        rng = np.random.default_rng(9)
-        L = rng.uniform(-8, 8, (20, 2))
-        e = EkfSlam(SlamSettings(association="known", sigma_range_m=0.1,
-                                 sigma_bearing_rad=0.02, turn_scale_std=0.2,
-                                 turn_scale_walk=walk))
-        x = np.zeros(3)
-        for k in range(1200):
-            d = np.array([0.1, 0.0, 0.03])
-            x = _g(x, d, 0.15 if k < 600 else -0.1)
-            e.predict(Odom(k * 0.1, d, np.diag([1e-4, 2.5e-5, 1e-4])))
-            dx = L - x[:2]
-            r = np.hypot(dx[:, 0], dx[:, 1])
-            vis = np.flatnonzero(r < 6)
-            e.update(k * 0.1, np.c_[r[vis] + rng.normal(0, 0.1, vis.size), wrap_angle(
-                np.arctan2(dx[vis, 1], dx[vis, 0]) - x[2] + rng.normal(0, 0.02, vis.size))],
-                ids=vis.tolist())
-        return e.turn_scale
+        return _circle(9, 1200, lambda k: 0.03, lambda k, dth: 1.15 if k < 600 else 0.9,
+                       turn_scale_walk=walk).turn_scale
     k_walk, s_walk = run(0.01)
     k_const, _ = run(0.0)
     assert abs(k_walk - 0.9) < 3 * s_walk
     assert abs(k_const - 0.9) > abs(k_walk - 0.9) + 0.02
+
+
+def test_split_scales_follow_each_direction():
+    """Left turns at 1.15 × the logged dθ, right turns at 0.9 ×: the split state
+    finds both (within 3σ), one scale cannot (it lands in between)."""
+    def run(split):
+        return _circle(12, 800, lambda k: 0.06 * math.sin(k / 30.0),
+                       lambda k, dth: 1.15 if dth > 0 else 0.9, turn_scale_split=split)
+    e = run(True)
+    (kl, sl), (kr, sr) = e.turn_scales
+    assert abs(kl - 1.15) < 3 * sl and abs(kr - 0.9) < 3 * sr and max(sl, sr) < 0.02
+    assert e.turn_scale == (kl, sl)
+    k1, s1 = run(False).turn_scale
+    assert 0.95 < k1 < 1.1 and s1 < 0.02
 
 
 def test_off_has_no_scale_state_and_bad_values_are_refused():
@@ -320,58 +333,6 @@ def test_off_has_no_scale_state_and_bad_values_are_refused():
         for bad in (-0.1, math.inf, math.nan, 1.5):
             with pytest.raises(ValueError, match=key):
                 SlamSettings(**{key: bad})
-
-
-def test_summary_records_the_estimate():
-    from slamnav.slam.run import run_slam
-    from slamnav.types import Obs
-    rng = np.random.default_rng(0)
-    recs, x = [], np.zeros(3)
-    L = rng.uniform(-8, 8, (15, 2))
-    for k in range(300):
-        d = np.array([0.1, 0.0, 0.03])
-        x = _g(x, d, 0.1)
-        recs.append(Odom(k * 0.1 + 0.05, d, np.diag([1e-4, 2.5e-5, 1e-4])))
-        dx = L - x[:2]
-        r = np.hypot(dx[:, 0], dx[:, 1])
-        for j in np.flatnonzero(r < 6):
-            recs.append(Obs(k * 0.1 + 0.05, float(r[j]),
-                            float(wrap_angle(math.atan2(dx[j, 1], dx[j, 0]) - x[2])), int(j)))
-    run = run_slam(recs, SlamSettings(association="known", turn_scale_std=0.2,
-                                      turn_scale_walk=0.001, sigma_range_m=0.05,
-                                      sigma_bearing_rad=0.01))
-    est = run.summary["turn_scale"]
-    assert abs(est["estimate"] - 1.1) < 0.01 and 0 < est["std"] < 0.03
-    assert est["prior_std"] == 0.2 and est["walk_per_sqrt_s"] == 0.001
-
-
-def test_split_scales_follow_each_direction():
-    """Left turns at 1.15 × the logged dθ, right turns at 0.9 ×: the split state
-    finds both (within 3σ), one scale cannot (it lands in between)."""
-    def run(split):
-        rng = np.random.default_rng(12)
-        L = rng.uniform(-8, 8, (20, 2))
-        e = EkfSlam(SlamSettings(association="known", sigma_range_m=0.1,
-                                 sigma_bearing_rad=0.02, turn_scale_std=0.2,
-                                 turn_scale_split=split))
-        x = np.zeros(3)
-        for k in range(800):
-            d = np.array([0.1, 0.0, 0.06 * math.sin(k / 30.0)])
-            x = _g(x, d, 0.15 if d[2] > 0 else -0.1)
-            e.predict(Odom(k * 0.1, d, np.diag([1e-4, 2.5e-5, 1e-5])))
-            dx = L - x[:2]
-            r = np.hypot(dx[:, 0], dx[:, 1])
-            vis = np.flatnonzero(r < 6)
-            e.update(k * 0.1, np.c_[r[vis] + rng.normal(0, 0.1, vis.size), wrap_angle(
-                np.arctan2(dx[vis, 1], dx[vis, 0]) - x[2] + rng.normal(0, 0.02, vis.size))],
-                ids=vis.tolist())
-        return e
-    e = run(True)
-    (kl, sl), (kr, sr) = e.turn_scales
-    assert abs(kl - 1.15) < 3 * sl and abs(kr - 0.9) < 3 * sr and max(sl, sr) < 0.02
-    assert e.turn_scale == (kl, sl)
-    k1, s1 = run(False).turn_scale
-    assert 0.95 < k1 < 1.1 and s1 < 0.02
 
 
 def _turn_log(k_true=1.1, steps=300):
@@ -391,34 +352,32 @@ def _turn_log(k_true=1.1, steps=300):
     return recs
 
 
+def test_summary_records_the_estimate():
+    from slamnav.slam.run import run_slam
+    run = run_slam(_turn_log(), SlamSettings(association="known", turn_scale_std=0.2,
+                                             turn_scale_walk=0.001, sigma_range_m=0.05,
+                                             sigma_bearing_rad=0.01))
+    est = run.summary["turn_scale"]
+    assert abs(est["estimate"] - 1.1) < 0.01 and 0 < est["std"] < 0.03
+    assert est["prior_std"] == 0.2 and est["walk_per_sqrt_s"] == 0.001
+
+
 @pytest.mark.parametrize("line,key", [("turn_scale_std = -0.1", "turn_scale_std"),
                                       ("turn_scale_walk = nan", "turn_scale_walk"),
                                       ("turn_scale_split = 3", "turn_scale_split")])
 def test_cli_refuses_bad_values_with_one_line(tmp_path, capsys, line, key):
-    from slamnav.cli.main import main
-    from slamnav.io.eventlog import write_log
-    log = tmp_path / "log.txt"
-    write_log(log, _turn_log(steps=5))
-    cfg = tmp_path / "ts.toml"
-    cfg.write_text(line + "\n")
-    rc = main(["slam", str(log), "--out", str(tmp_path / "r"), "-q", "--association",
-               "known", "--config", str(cfg)])
-    err = capsys.readouterr().err.strip().splitlines()
+    from slam_refs import slam_with_config
+    rc, err, summ = slam_with_config(tmp_path, _turn_log(steps=5), line + "\n", capsys)
     assert rc == 2 and len(err) == 1 and key in err[0]
-    assert not (tmp_path / "r" / "summary.json").exists()
+    assert summ is None
 
 
 def test_cli_writes_the_estimate(tmp_path):
-    import json
-    from slamnav.cli.main import main
-    from slamnav.io.eventlog import write_log
-    log = tmp_path / "log.txt"
-    write_log(log, _turn_log())
-    cfg = tmp_path / "ts.toml"
-    cfg.write_text("turn_scale_std = 0.2\nturn_scale_split = true\n")
-    assert main(["slam", str(log), "--out", str(tmp_path / "r"), "-q", "--association",
-                 "known", "--config", str(cfg)]) == 0
-    est = json.loads((tmp_path / "r" / "summary.json").read_text())["turn_scale"]
+    from slam_refs import slam_with_config
+    rc, _, summ = slam_with_config(tmp_path, _turn_log(),
+                                   "turn_scale_std = 0.2\nturn_scale_split = true\n")
+    assert rc == 0
+    est = summ["turn_scale"]
     assert abs(est["estimate"] - 1.1) < 4 * est["std"] and est["std"] < 0.03
     assert set(est["per_direction"]) == {"left", "right"}
     assert est["per_direction"]["left"]["estimate"] == est["estimate"]
