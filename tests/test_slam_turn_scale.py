@@ -326,6 +326,15 @@ def test_split_scales_follow_each_direction():
     assert 0.95 < k1 < 1.1 and s1 < 0.02
 
 
+def test_the_walk_starts_at_the_first_prediction():
+    """A log whose clock starts at a Unix time: the walk adds q²·dt from the first
+    prediction on, not q²·t."""
+    e = EkfSlam(SlamSettings(association="known", turn_scale_std=0.1, turn_scale_walk=0.01))
+    for k in range(3):
+        e.predict(Odom(1.7e9 + k, np.array([0.1, 0.0, 0.1]), np.diag([1e-4] * 3)))
+    assert e.turn_scale[1] ** 2 == pytest.approx(0.1 ** 2 + 2 * 0.01 ** 2)
+
+
 def test_off_has_no_scale_state_and_bad_values_are_refused():
     e, _ = _drive(1, 0.0, steps=20)
     assert e.turn_scale is None and e._N == e.dim

@@ -184,6 +184,7 @@ class EkfSlam:
         # (two with ``turn_scale_split``: left turns, then right turns)
         self._ns = (2 if s.turn_scale_split else 1) if s.turn_scale_std > 0 else 0
         self._walk2 = s.turn_scale_walk ** 2
+        self._t_walk: float | None = None   # last prediction's stamp (the walk's clock)
         self._nt = self._nb + self._ns
         cap = 3 + 2 * s.initial_capacity + self._nt
         self._x = np.zeros(cap)
@@ -463,7 +464,10 @@ class EkfSlam:
             # columns alone)
             g = float(d[2])
             P = self._P
-            dt = float(odom.t) - self.t
+            # from the previous prediction (none before the first: a log's clock may
+            # start anywhere, e.g. at a Unix time)
+            dt = 0.0 if self._t_walk is None else float(odom.t) - self._t_walk
+            self._t_walk = float(odom.t)
             for j in range(je, je + self._ns):
                 pkj = float(P[min(jk, j), max(jk, j)])
                 q0 = float(P[0, j]) + ua * float(P[2, j])
