@@ -24,7 +24,9 @@ tubes; known ids <= 0.5 m with median pose NEES <= 6. The references printed bes
 each row are dead reckoning from the same start and χ²(3) (median 2.37, 95 % in band).
 The "range bias" column is the camera offset the filter estimated from the log
 (``range_bias_std_m`` > 0, the MRCLAM default; "-" without that state; "(beyond
-prior)" when it left 2 prior σ: a calibration that ran away).
+prior)" when it left 2 prior σ: a calibration that ran away). The "turn scale"
+column is the odometry's turn scale the filter estimated as a state (× the fitted ω
+scale; ``--set turn_scale_std=0.1``, off by default: "-").
 """
 
 from __future__ import annotations
@@ -135,9 +137,9 @@ def main(argv=None):
     overrides = {k: _value(v) for k, v in _kv(a.set).items()}
     modes = [m for m in (True, False) if a.only is None or (a.only == "known") == m]
     print("| recording | robot | association | ATE, m | aligned ATE, m | DR ATE, m | landmarks |"
-          " pose NEES median | in 95 % band | ω scale | v scale | range bias, m |"
+          " pose NEES median | in 95 % band | ω scale | v scale | range bias, m | turn scale |"
           " association: precision / wrong / duplicates | s |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     rows = []
     for folder, label, pert in runs:
         robots = robots_in(folder) if a.robots is None else [int(r) for r in
@@ -162,6 +164,7 @@ def main(argv=None):
                       f"{row.get('calibration.v_scale', '-')} | "
                       f"{_f(row.get('range_bias_m'), '+.3f')}"
                       f"{' (beyond prior)' if row.get('range_bias_beyond_prior') else ''} | "
+                      f"{_f(row.get('turn_scale'), '.3f')} | "
                       f"{_assoc(row)} | {row['wall_s']:.1f} |")
                 sys.stdout.flush()
     if a.json:
