@@ -121,6 +121,12 @@ def test_update_moves_the_scale_through_its_correlation():
     S = H @ P @ H.T + e.R
     K = P @ H.T @ np.linalg.inv(S)
     nu = z - zp
+    # poison the lower triangle: predict, flush and update read the upper one only
+    e.predict(Odom(e.t, np.zeros(3), np.zeros((3, 3))))        # a no-op increment
+    il = np.tril_indices(N, -1)
+    keep = (il[0] < 3) & (il[1] < 3)
+    e._P[il[0][~keep], il[1][~keep]] = 1e6
+    e._lower_ok = False
     e.update(e.t, z[None], [1])
     e._mirror()
     assert np.allclose(e._x[:N], x + K @ nu, atol=1e-12)

@@ -107,6 +107,15 @@ def record_progress(progress: bool | None, desc: str, min_records: int = 20000):
             b.close()
 
 
+def association_phrase(scores, against: str) -> str:
+    """"association 99.5 % right (17 wrong, 0 duplicate landmarks, against …)" from
+    :func:`slamnav.metrics.association_scores`; "" when there is nothing scored."""
+    if not scores or scores.get("precision") is None:
+        return ""
+    return (f"association {100 * scores['precision']:.1f} % right ({scores['wrong']} wrong, "
+            f"{scores['duplicates']} duplicate landmarks, against {against})")
+
+
 def parse_point(text: str, key: str, allow_heading: bool = False) -> list[float]:
     """``"X,Y"`` (or ``"X,Y,TH"``) as floats.
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import click
 
 from ..datasets.options import DATASET_NAMES, loader_options
-from ._options import MRCLAM_ROBOT, RESULT_DIR, dataset_file_options
+from ._options import MRCLAM_ROBOT, RESULT_DIR, association_phrase, dataset_file_options
 
 
 def _parse_set(values):
@@ -90,10 +90,9 @@ def command(name, path, out, robot, known_ids, association, sigma_range, sigma_b
     ts = res.run.summary.get("turn_scale") if res.run.summary else None
     if ts is not None:
         line += f"; turn scale {ts['estimate']:.3f} ± {ts['std']:.3f}"
-    sc = m.get("association_scores")
-    if sc and sc.get("precision") is not None:      # against the dataset's own ids
-        line += (f"; association {100 * sc['precision']:.1f} % right ({sc['wrong']} wrong, "
-                 f"{sc['duplicates']} duplicate landmarks, against the true ids)")
+    assoc = association_phrase(m.get("association_scores"), "the true ids")
+    if assoc:                                       # against the dataset's own ids
+        line += "; " + assoc
     line += (f"; SLAM {m['slam_wall_s']:.1f} s (CPU {m['slam_cpu_s']:.1f} s), total "
              f"{m['total_wall_s']:.1f} s -> {out}")
     if not quiet:

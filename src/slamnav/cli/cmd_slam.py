@@ -5,7 +5,8 @@ from __future__ import annotations
 import click
 
 from ..errors import ConfigError
-from ._options import FiniteRange, deprecated_alias, out_dir, record_progress
+from ._options import (FiniteRange, association_phrase, deprecated_alias, out_dir,
+                       record_progress)
 
 
 _PROB = FiniteRange(0, 1, min_open=True, max_open=True)
@@ -142,8 +143,5 @@ def _fmt_metrics(m) -> str:
 
 
 def _fmt_association(m) -> str:
-    sc = m.get("association_scores")
-    if not sc or sc.get("precision") is None:
-        return ""
-    return (f", association {100 * sc['precision']:.1f} % right ({sc['wrong']} wrong, "
-            f"{sc['duplicates']} duplicate landmarks, against the log's ids)")
+    assoc = association_phrase(m.get("association_scores"), "the log's ids")
+    return ", " + assoc if assoc else ""

@@ -460,8 +460,8 @@ class EkfSlam:
         r12 = s * q02 + c * q12
         if self._ns:
             # with e_k: P_r += G P_rk hᵀ + h (G P_rk)ᵀ + h hᵀ P_kk, h = (0, 0, dθ);
-            # P_rj ← G P_rj + h P_kj for every scale j (kept exact: _flush leaves those
-            # columns alone)
+            # P_rj ← G P_rj + h P_kj for every scale j (kept exact in the upper triangle:
+            # _flush leaves those columns alone)
             g = float(d[2])
             P = self._P
             # from the previous prediction (none before the first: a log's clock may
@@ -477,9 +477,7 @@ class EkfSlam:
                     n02 += g * q0
                     n12 += g * q1
                     p22 += 2.0 * g * q2 + g * g * pkj
-                ce = (q0, q1, q2 + g * pkj)
-                P[:3, j] = ce
-                P[j, :3] = ce
+                P[:3, j] = (q0, q1, q2 + g * pkj)
                 if dt > 0.0:
                     P[j, j] += self._walk2 * dt
             # the landmark columns' share, deferred: h_j ← G h_j (+ (0, 0, dθ) for k)
@@ -539,15 +537,13 @@ class EkfSlam:
                 col = P[3:N, je + k].copy()
                 col[je + k - 2:] = P[je + k, je + k + 1:N]
                 P[:3, 3:N] += np.outer(self._h[3 * k:3 * k + 3], col)
-            P[3:N, 2] = P[2, 3:N]           # column 2 below the robot block stays exact
             P[:3, je:je + ns] = pre
-            P[je:je + ns, :3] = pre.T
             self._h = [0.0] * (3 * ns)
         else:
             self._kb.flush_cross(P, N, a, b)
         self._ab = [0.0, 0.0]
         self._dirty = False
-        self._lower_ok = False      # columns 0, 1 below the robot block: not written
+        self._lower_ok = False      # columns 0-2 below the robot block: not written
 
     def _mirror(self):
         """Make the lower triangle of P equal the upper one again, O(N²)."""
