@@ -167,23 +167,27 @@ def test_mrclam_range_bias_is_the_same_camera_on_both_days(robot):
 
 
 @pytest.mark.slow
-def test_mrclam_fej_keeps_the_heading_consistent():
+def test_mrclam_fej_and_invariant_keep_the_heading_consistent():
     """Robot 5 meets new landmarks after 40 s blind (heading σ ≈ 20°): the standard EKF
-    becomes sure of a heading 45° off; FEJ keeps the heading NEES near its χ²(1) mean.
-    Ranges as logged (median 1.2); converted, the default, FEJ gives 3.6: this robot's
-    map then turns −13° about the start, against σθ 8.7° (docs/real-data.md)."""
+    becomes sure of a heading 45° off; FEJ and the invariant form keep the heading NEES
+    near its χ²(1) mean. Ranges as logged (measured 2026-12-18: FEJ median 2.2, invariant 0.6,
+    standard 1104);
+    converted, the default, FEJ gives 3.6: this robot's map then turns −13° about the
+    start, against σθ 8.7° (docs/real-data.md)."""
     ds = load_dataset("mrclam", need("mrclam_dataset1"), robot=5, known_ids=True,
                       range_is_depth=0)
     med = {}
-    for fej in (False, True):
-        run = run_dataset(ds, dataset_settings(ds, {"fej": fej}, known_ids=True)).run
+    forms = {False: {"fej": False, "invariant": False}, True: {"fej": True},
+             "inv": {"invariant": True}}
+    for fej, over in forms.items():
+        run = run_dataset(ds, dataset_settings(ds, over, known_ids=True)).run
         tr = ds.truth
         th = np.interp(run.times, tr.t, np.unwrap(tr.th))
         e = (run.poses[:, 2] - th + np.pi) % (2 * np.pi) - np.pi
         var = run.pose_covs[:, 2, 2]
         ok = var > 0
         med[fej] = float(np.median(e[ok] ** 2 / var[ok]))
-    assert med[True] < 3.0 < 30.0 < med[False]
+    assert max(med[True], med["inv"]) < 3.0 < 30.0 < med[False]
 
 
 @pytest.mark.parametrize("key", ["omega_scale", "v_scale"])

@@ -67,3 +67,29 @@ def test_a_datasets_own_association_default_is_kept(tmp_path):
     study = resolve_mrclam_sim(None, {})
     assert (study.slam.association, study.slam.hypotheses) == ("jcbb", 8)
     assert resolve_mrclam_sim(None, {"slam.association": "nn"}).slam.association == "nn"
+
+
+def test_known_ids_take_the_invariant_form_and_a_users_form_wins(tmp_path):
+    """MRCLAM: FEJ with unknown ids, the right-invariant form with known ids (the CLI's
+    path and dataset studies alike); a form the user turns on replaces the default
+    one, so neither --set fej=true nor --set invariant=true meets the exclusion."""
+    import numpy as np
+
+    from slamnav.datasets.mrclam_sim import write_mrclam_like
+    from slamnav.experiments.dataset_kind import resolve_mrclam_sim
+
+    write_mrclam_like(tmp_path, np.random.default_rng(3), duration_s=60.0)
+    ds = load_dataset("mrclam", tmp_path, robot=1)
+    forms = lambda s: (s.fej, s.invariant)  # noqa: E731
+    assert forms(dataset_settings(ds)) == (True, False)
+    assert forms(dataset_settings(ds, known_ids=True)) == (False, True)
+    assert forms(dataset_settings(ds, {"association": "known"})) == (False, True)
+    assert forms(dataset_settings(ds, {"fej": True}, known_ids=True)) == (True, False)
+    assert forms(dataset_settings(ds, {"invariant": True})) == (False, True)
+    assert forms(dataset_settings(ds, {"fej": False}, known_ids=True)) == (False, True)
+    assert forms(resolve_mrclam_sim(None, {}).slam) == (True, False)
+    assert forms(resolve_mrclam_sim(None, {"slam.association": "known"}).slam) == (False, True)
+    assert forms(resolve_mrclam_sim(None, {"slam.association": "known",
+                                           "slam.fej": True}).slam) == (True, False)
+    with pytest.raises(Exception, match="fej"):
+        dataset_settings(ds, {"fej": True, "invariant": True})

@@ -45,6 +45,15 @@ def test_nis_and_map_nees():
     assert joint == pytest.approx(2.0)
 
 
+def test_a_diverged_covariance_scores_nan_not_a_traceback():
+    """A filter that ran away (a singular or overflowed landmark block) gets NaN for
+    that row; the others are scored."""
+    covs = np.array([np.eye(2), np.zeros((2, 2)), np.full((2, 2), np.inf)])
+    v = map_nees(np.ones((3, 2)), covs, np.zeros((3, 2)))
+    assert v[0] == pytest.approx(2.0) and np.isnan(v[1:]).all()
+    assert math.isnan(map_nees([[1.0, 0.0]], np.zeros((2, 2)), [[0.0, 0.0]]))
+
+
 def test_chi2_band_against_simulation():
     from scipy.stats import chi2
     lo, hi = chi2_band(3, 50, 0.95)

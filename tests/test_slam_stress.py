@@ -26,7 +26,9 @@ from slamnav.slam import EkfSlam, run_slam
 from slamnav.types import Obs, Odom
 
 KERNELS = ["numpy"] + (["numba"] if NB is not None else [])
-CASES = [(u, f) for u in ("batch", "sequential") for f in (False, True)]
+#: (update, form): form False = the standard EKF, True = FEJ, "invariant" = the
+#: right-invariant form
+CASES = [(u, f) for u in ("batch", "sequential") for f in (False, True, "invariant")]
 
 
 def _check_psd(ekf):
@@ -95,7 +97,8 @@ def _room_run(seed, update, fej, kernels, min_obs, check_every=500):
     rng = np.random.default_rng(seed)
     lm = np.column_stack([rng.uniform(-7.5, 7.5, 12), rng.uniform(-4, 4, 12)])
     ekf = EkfSlam(SlamSettings(association="known", sigma_range_m=0.15,
-                               sigma_bearing_rad=0.035, fej=fej, update=update,
+                               sigma_bearing_rad=0.035, fej=fej is True,
+                               invariant=fej == "invariant", update=update,
                                kernels=kernels))
     pose = np.zeros(3)
     worst = np.inf
@@ -175,12 +178,12 @@ def _stress(kernels, per_case):
 @pytest.mark.slow
 @pytest.mark.skipif(NB is None, reason="numba not installed")
 def test_million_updates_compiled_keep_P_symmetric_psd():
-    # 4 cases (batch/sequential × FEJ on/off) × 250,000 fused observations
-    assert _stress("numba", 250_000) >= 1_000_000
+    # 6 cases (batch/sequential × standard/FEJ/invariant) × 170,000 fused observations
+    assert _stress("numba", 170_000) >= 1_000_000
 
 
 def test_numpy_twin_keeps_P_symmetric_psd():
-    assert _stress("numpy", 3_000) >= 12_000
+    assert _stress("numpy", 3_000) >= 18_000
 
 
 # --- the guard: a failed factorisation skips the update, never a traceback ---------------

@@ -143,6 +143,14 @@ class SlamSettings(Settings):
         predicted (not the corrected) previous position. Keeps the unobservable
         global heading unobservable, so the heading variance cannot collapse from
         re-observing a landmark just added; off = the thesis' standard EKF.
+    invariant : bool
+        The right-invariant EKF (Barrau & Bonnabel 2015): the error of the pose and
+        the map is a rigid motion of the whole solution, so after each update the mean
+        is corrected along the group's exponential (a heading correction turns the
+        map rigidly) and the covariance is carried to the new estimate. Keeps the
+        global heading unobservable by construction, with Jacobians at the current
+        estimate (not frozen at first estimates as with ``fej``, which it excludes).
+        EKF only. Off = the thesis' standard EKF.
     confirm_after : int
         Provisional landmarks: confirmed after this many sightings (0 = off: every new
         landmark is confirmed at once, as in the thesis). Ignored with
@@ -238,6 +246,7 @@ class SlamSettings(Settings):
     update: Literal["batch", "sequential"] = "batch"
     joseph: bool = False
     fej: bool = False
+    invariant: bool = False
     confirm_after: int = Field(0, ge=0)
     confirm_window: int = Field(10, ge=0)
     provisional_update: Literal["full", "consider"] = "full"
@@ -267,6 +276,10 @@ class SlamSettings(Settings):
     def _gates_ordered(self):
         if self.new_gate_prob < self.gate_prob:
             raise ValueError("new_gate_prob must be >= gate_prob (the second gate is wider)")
+        if self.invariant and self.fej:
+            raise ValueError("invariant and fej cannot both be on (FEJ's first estimates "
+                             "do not follow the invariant update's rigid corrections); "
+                             "set fej = false")
         if any(s < 0 for s in self.initial_pose_std):
             raise ValueError("initial_pose_std must be >= 0")
         return self

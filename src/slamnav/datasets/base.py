@@ -86,6 +86,8 @@ class Dataset:
     slam_defaults : dict
         Per-dataset filter defaults (``SlamSettings`` keys), documented in each loader;
         command-line options override them.
+    slam_defaults_known : dict
+        Defaults that replace those with known ids (``association = "known"``).
     counts : dict
         What was read and what was dropped, by reason (ints).
     notes : tuple of str
@@ -114,6 +116,7 @@ class Dataset:
     start_t: float
     start_pose: np.ndarray
     slam_defaults: dict = field(default_factory=dict)
+    slam_defaults_known: dict = field(default_factory=dict)
     counts: dict = field(default_factory=dict)
     notes: tuple = ()
     duration_s: float = 0.0
@@ -158,7 +161,8 @@ class Dataset:
                 "n_odom": self.n_odom, "n_obs": self.n_obs,
                 "truth_kind": self.truth.kind, "n_truth": int(len(self.truth.t)),
                 "n_true_landmarks": int(len(self.truth.landmarks)),
-                "slam_defaults": dict(self.slam_defaults)}
+                "slam_defaults": dict(self.slam_defaults),
+                "slam_defaults_known": dict(self.slam_defaults_known)}
 
 
 # ---------------------------------------------------------------- file helpers
@@ -273,6 +277,36 @@ def read_table(path: Path, ncols: int, names: tuple[str, ...]) -> np.ndarray:
                 raise LogFormatError(f"{nm} is not finite: {tok[:30]!r}", path=str(path),
                                      line=lineno)
     raise LogFormatError("cannot parse the table", path=str(path))  # pragma: no cover
+
+
+#: settings of which at most one may be on: the EKF's linearisation forms
+EXCLUSIVE_FORMS = ("fej", "invariant")
+
+
+def merge_slam_defaults(defaults: dict, known_defaults: dict, overrides: dict,
+                        known: bool) -> dict:
+    """A dataset's filter defaults (then its ``known_defaults`` with known ids), then
+    the user's ``overrides`` (nested tables merged). A form the user turns on
+    (``fej`` or ``invariant``) turns the defaults' other one off unless the user set
+    that too, so ``--set fej=true`` works whichever form the dataset defaults to."""
+    data = dict(defaults)
+    if known:
+        data.update(known_defaults)
+    for k in EXCLUSIVE_FORMS:
+        if overrides.get(k) is True:
+            for other in EXCLUSIVE_FORMS:
+                if other != k and other not in overrides:
+                    data[other] = False
+    return _deep_merge(data, overrides)
+
+
+def _deep_merge(base: dict, over) -> dict:
+    """``over`` on ``base``; a nested table keeps the base's other keys."""
+    out = dict(base)
+    for k, v in over.items():
+        out[k] = (_deep_merge(out[k], v) if hasattr(v, "items")
+                  and hasattr(out.get(k), "items") else v)
+    return out
 
 
 def params_from(defaults: dict) -> list[Param]:

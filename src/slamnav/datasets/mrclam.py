@@ -115,6 +115,14 @@ SLAM_DEFAULTS = {"sigma_range_m": 0.15, "sigma_bearing_rad": 0.035, "fej": True,
                  "association": "jcbb", "gate_prob": 0.95, "tentative_after": 2,
                  "confirm_after": 3, "confirm_window": 0, "provisional_update": "consider",
                  "hypotheses": 8, "range_bias_std_m": 0.3}
+#: With known ids the right-invariant form replaces FEJ: the heading is uncertain by
+#: 10–17° while the first tubes are mapped (the first turns from rest), and the
+#: invariant error keeps that a rigid rotation of the solution where FEJ freezes the
+#: Jacobians at those first estimates. Measured (docs/real-data.md, "The invariant
+#: form"): median pose NEES ≤ 6 on 7 of the 10 real robots (FEJ 5), 50 of 50 simulated
+#: recordings ≤ 0.5 m (FEJ 49). Not with unknown ids: there FEJ met the simulated
+#: study's target on 88 of 100 seeds, the invariant form on 85.
+SLAM_DEFAULTS_KNOWN = {"fej": False, "invariant": True}
 
 
 def nominal_noise(keys) -> dict:
@@ -477,6 +485,8 @@ def load(path, *, robot: int = 1, known_ids: bool = False, **options) -> Dataset
     if not swaps:
         notes.append("erratum check: no swapped landmark rows found")
     return Dataset("mrclam", str(folder), records, truth, t_start, gt[0, 1:4].copy(),
-                   slam_defaults=dict(SLAM_DEFAULTS), counts=counts, notes=tuple(notes),
+                   slam_defaults=dict(SLAM_DEFAULTS),
+                   slam_defaults_known=dict(SLAM_DEFAULTS_KNOWN), counts=counts,
+                   notes=tuple(notes),
                    duration_s=t_end - t_start, distance_m=float(np.sum(np.abs(s))),
                    obs_ids=obs_ids)

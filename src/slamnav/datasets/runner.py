@@ -16,7 +16,7 @@ from ..config.base import load_settings
 from ..config.slam import SlamSettings
 from ..io.results import TRUTH_NO_HEADING as _NO_HEADING
 from ..types import Obs, Odom
-from .base import Dataset
+from .base import Dataset, merge_slam_defaults
 from .odometry import dead_reckoning
 
 #: Map-matching radius per dataset (unknown association), m: about half the smallest
@@ -33,18 +33,16 @@ def dataset_settings(ds: Dataset, overrides: dict[str, Any] | None = None, *,
     """Filter settings for ``ds``: its documented defaults, the start pose, then overrides.
 
     The association is ``"known"`` with ``known_ids``, else the dataset's own default
-    (``slam_defaults["association"]``), else ``"nn"``.
+    (``slam_defaults["association"]``), else ``"nn"``; with ``"known"`` the dataset's
+    ``slam_defaults_known`` replace its defaults (see
+    :func:`~slamnav.datasets.base.merge_slam_defaults`).
     Overrides are ``SlamSettings`` keys (validated; a bad key raises ConfigError).
     """
-    data: dict[str, Any] = dict(ds.slam_defaults)
-    data["association"] = "known" if known_ids else data.get("association", "nn")
-    data["initial_pose"] = tuple(float(v) for v in ds.start_pose)
-    for k, v in (overrides or {}).items():
-        if v is None:
-            continue
-        if isinstance(v, dict) and isinstance(data.get(k), dict):
-            v = {**data[k], **v}    # a nested override keeps the dataset's other keys
-        data[k] = v
+    over = {k: v for k, v in (overrides or {}).items() if v is not None}
+    base = {**ds.slam_defaults, "initial_pose": tuple(float(v) for v in ds.start_pose)}
+    base["association"] = "known" if known_ids else base.get("association", "nn")
+    known = over.get("association", base["association"]) == "known"
+    data: dict[str, Any] = merge_slam_defaults(base, ds.slam_defaults_known, over, known)
     return load_settings(SlamSettings, data, source=f"{ds.name} settings")
 
 

@@ -42,6 +42,7 @@ from pydantic import Field
 
 from ..config.base import Settings, apply_overrides, load_settings, read_toml
 from ..config.slam import SlamSettings
+from ..datasets.base import merge_slam_defaults
 from ..errors import ConfigError, InputError
 from .runners import RunOutput
 
@@ -167,14 +168,6 @@ def _nested(cls, data: dict, prefix: str, path):
     except ConfigError as exc:
         key = f"{prefix}.{exc.key}" if exc.key else prefix
         raise ConfigError(exc.reason, path=path, key=key) from None
-
-
-def _deep_merge(base: dict, over: Mapping) -> dict:
-    out = dict(base)
-    for k, v in over.items():
-        out[k] = _deep_merge(out[k], v) if isinstance(v, Mapping) and isinstance(
-            out.get(k), Mapping) else v
-    return out
 
 
 def _loader_module(name: str, path):
@@ -312,8 +305,10 @@ def study_from_spec(data: Mapping, kind: str, path: str | None = None) -> Datase
     if "initial_pose" in slam_given:
         raise ConfigError("the start pose is the dataset's (use perturb.heading_error_deg "
                           "for a wrong start)", path=path, key="slam.initial_pose")
-    slam_data = _deep_merge({"association": "nn", **dict(getattr(mod, "SLAM_DEFAULTS", {}))},
-                            slam_given)
+    defaults = {"association": "nn", **dict(getattr(mod, "SLAM_DEFAULTS", {}))}
+    known = slam_given.get("association", defaults["association"]) == "known"
+    slam_data = merge_slam_defaults(defaults, dict(getattr(mod, "SLAM_DEFAULTS_KNOWN", {})),
+                                    dict(slam_given), known)
     slam = _nested(SlamSettings, slam_data, "slam", path)
     if slam.association == "known" and name in ("victoria-park", "car-park"):
         raise ConfigError(f"{name} has no landmark ids (its association is unknown)",

@@ -21,14 +21,27 @@ def mahalanobis2(e, covs):
     ----------
     e : ndarray, shape (m, d)
     covs : ndarray, shape (m, d, d)
-        Non-singular (the callers drop singular rows first).
+        A row whose matrix is singular or not finite (a filter that diverged) gives
+        NaN, not an error: a score of a valid run never ends in a traceback.
 
     Returns
     -------
     ndarray, shape (m,)
     """
     e = np.asarray(e, float)
-    return np.einsum("ij,ij->i", e, np.linalg.solve(covs, e[..., None])[..., 0])
+    covs = np.asarray(covs, float)
+    try:
+        with np.errstate(all="ignore"):
+            return np.einsum("ij,ij->i", e, np.linalg.solve(covs, e[..., None])[..., 0])
+    except np.linalg.LinAlgError:
+        out = np.full(e.shape[0], np.nan)
+        for i in range(e.shape[0]):
+            try:
+                with np.errstate(all="ignore"):
+                    out[i] = e[i] @ np.linalg.solve(covs[i], e[i])
+            except np.linalg.LinAlgError:
+                pass
+        return out
 
 
 def pose_nees(t_est, poses_est, covs_est, t_ref, poses_ref, min_det: float = 1e-30):
@@ -84,7 +97,11 @@ def map_nees(means, covs, true_means):
     if covs.ndim == 3:
         return mahalanobis2(e, covs)
     v = e.ravel()
-    return float(v @ np.linalg.solve(covs, v))
+    try:
+        with np.errstate(all="ignore"):
+            return float(v @ np.linalg.solve(covs, v))
+    except np.linalg.LinAlgError:
+        return float("nan")
 
 
 def nis(nu, S, angle_index: int | None = 1):

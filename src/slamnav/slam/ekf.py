@@ -216,7 +216,8 @@ class EkfSlam:
         self.counts = {"predict": 0, "scans": 0, "obs": 0, "matched": 0, "new": 0,
                        "ambiguous": 0, "dropped": 0, "removed": 0, "jcbb_fallback": 0,
                        "updates_skipped": 0, "obs_skipped": 0, "fej_standard": 0,
-                       "fej_clipped": 0, "tentative": 0, "duplicates": 0}
+                       "fej_clipped": 0, "invariant_standard": 0, "tentative": 0,
+                       "duplicates": 0}
         #: (t, message) of every skipped update (see :meth:`_correct`)
         self.skipped: list[tuple[float, str]] = []
         self._tracks = (TentativeTracks(s.tentative_after, s.tentative_window_s, s.gate_d2)
@@ -860,9 +861,13 @@ class EkfSlam:
         d2 = np.empty(k)
         quiet = (np.errstate(divide="ignore", invalid="ignore", over="ignore")
                  if self._kb is _kern.NUMPY else _NO_CTX)
+        inv = self.settings.invariant
         with quiet:
             for a, b in spans:
                 sl, zg = (slots, zs) if b - a == k else (slots[a:b], zs[a:b])
+                if inv:
+                    x0 = self._x[:self._N].copy()
+                    ptt = float(self._P[2, 2])
                 try:
                     if self.settings.joseph:
                         d2[a:b] = self._correct_batch(zg, sl)
@@ -879,6 +884,9 @@ class EkfSlam:
                 except (np.linalg.LinAlgError, FloatingPointError, ZeroDivisionError) as e:
                     d2[a:b] = np.nan
                     self._skip(b - a, e)
+                    continue
+                if inv:
+                    self._retract(x0, ptt)
         self.nis.extend(d2.tolist())
         self.nis_t.extend([self.t] * len(pairs))
         return d2
@@ -922,6 +930,8 @@ class EkfSlam:
             self.nis.append(math.nan)
             self.nis_t.append(self.t)
             return math.nan
+        x0 = x[:N].copy() if self.settings.invariant else None
+        ptt = float(P[2, 2])
         x[j:j + 2] += Ka @ nu
         # rows j, j+1 and columns j, j+1, each entry of the upper triangle once
         P[:j, j] -= D[0, :j]
@@ -929,9 +939,60 @@ class EkfSlam:
         P[:j, j + 1] -= D[1, :j]
         P[j + 1, j + 1:N] -= D[1, j + 1:N]
         self._lower_ok = False
+        if x0 is not None:
+            self._retract(x0, ptt)
         self.nis.append(d2)
         self.nis_t.append(self.t)
         return d2
+
+    def _retract(self, x0, ptt: float):
+        """Right-invariant form (``invariant``): redo the update just made, x0 → x, on
+        the group. O(N²).
+
+        The invariant error ξ maps to the standard one by δ = T(x̂) ξ, T = I plus the
+        heading column (J p̂, J m̂_i) for every position (J the 90° rotation), so the
+        standard update computed ξ̂ = T(x0)⁻¹ (x − x0) and P for the error at x0.
+        Here the mean becomes exp(ξ̂) x0 (every position turned by ξ̂_θ about the
+        origin plus V(ξ̂_θ) ξ̂_p, instead of the first-order x0 + T ξ̂; the result does
+        not depend on the choice of origin), and P is carried to the new estimate,
+        P ← M P Mᵀ with M = T(x) T(x0)⁻¹ = I + u e_θᵀ, u = J (x − x0) on the positions
+        (a congruence: P stays PSD). Between updates the standard prediction already
+        is the invariant one in these coordinates.
+
+        With the heading that unknown before the update (``ptt`` = P_θθ ≥ 1 rad²) the
+        first-order error model is void in either form; the standard correction is kept
+        then (counted in ``invariant_standard``): carried to a correction of metres, P
+        grew by |Δx|² P_θθ per update and ran away (the stress test's blind wander).
+        """
+        if ptt >= 1.0:
+            self.counts["invariant_standard"] += 1
+            return
+        x, P, N, n = self._x, self._P, self._N, self._n
+        dth = wrap_angle(float(x[2] - x0[2]))
+        ix = np.empty(n + 1, dtype=np.int64)
+        ix[0] = 0
+        ix[1:] = 3 + 2 * np.arange(n)
+        X0, Y0 = x0[ix], x0[ix + 1]
+        ex = x[ix] - X0 + dth * Y0          # ξ̂ of every position: (x − x0) − ξ̂_θ J x0
+        ey = x[ix + 1] - Y0 - dth * X0
+        c, s = math.cos(dth), math.sin(dth)
+        if abs(dth) > 1e-6:
+            va, vb = s / dth, (1.0 - c) / dth
+        else:
+            va, vb = 1.0 - dth * dth / 6.0, 0.5 * dth
+        X1 = c * X0 - s * Y0 + va * ex - vb * ey
+        Y1 = s * X0 + c * Y0 + vb * ex + va * ey
+        x[ix], x[ix + 1] = X1, Y1
+        u = np.zeros(N)
+        u[ix] = Y0 - Y1                     # J (x − x0)
+        u[ix + 1] = X1 - X0
+        # P + u wᵀ + w uᵀ with w = P e_θ + ½ P_θθ u; column θ from the upper triangle
+        col = np.empty(N)
+        col[:3] = P[:3, 2]
+        col[3:] = P[2, 3:N]
+        w = col + 0.5 * float(P[2, 2]) * u
+        self._kb.rank2_upper(P, N, u, w)
+        self._lower_ok = False
 
     def _skip(self, nobs, err):
         import warnings

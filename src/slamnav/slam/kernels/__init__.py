@@ -47,7 +47,8 @@ AUTO_NUMBA_MIN_DIM = 203
 
 _NAMES = ("predict_obs", "mahal_matrix", "correct_prep", "gain_factor",
           "fused_update_upper", "sub_outer_upper", "correct_prep_upper", "mirror_upper",
-          "flush_cross", "gate_all", "joint_cov", "symmetrize", "nn_assign", "jcbb_scan")
+          "flush_cross", "gate_all", "joint_cov", "symmetrize", "rank2_upper", "nn_assign",
+          "jcbb_scan")
 
 
 class Backend:
@@ -59,7 +60,7 @@ class Backend:
         ``"numpy"`` or ``"numba"``.
     predict_obs, mahal_matrix, correct_prep, gain_factor, fused_update_upper,
     sub_outer_upper, correct_prep_upper, mirror_upper, flush_cross, gate_all,
-    joint_cov, symmetrize : callable
+    joint_cov, symmetrize, rank2_upper : callable
         The kernels (signatures as in :mod:`.numpy_backend`).
     nn_assign : callable or None
         Compiled nearest neighbour, None: ``association.nearest_neighbour``.
@@ -89,7 +90,8 @@ NUMPY = Backend(
     correct_prep_upper=_np_mod.correct_prep_upper_numpy,
     mirror_upper=_np_mod.mirror_upper_numpy, flush_cross=_np_mod.flush_cross_numpy,
     gate_all=_np_mod.gate_all_numpy, joint_cov=_np_mod.joint_cov_numpy,
-    symmetrize=_np_mod.symmetrize_numpy, nn_assign=None, jcbb_scan=None)
+    symmetrize=_np_mod.symmetrize_numpy, rank2_upper=_np_mod.rank2_upper_numpy,
+    nn_assign=None, jcbb_scan=None)
 
 _numba: list = []          # [module or None] once tried
 _NUMBA_BACKEND: list = []
@@ -127,7 +129,8 @@ def _numba_backend() -> Backend | None:
             fused_update_upper=nb.fused_update_upper_w, sub_outer_upper=nb.sub_outer_upper_nb,
             correct_prep_upper=nb.correct_prep_upper_nb, mirror_upper=nb.mirror_upper_nb,
             flush_cross=nb.flush_cross_nb, gate_all=nb.gate_all_w, joint_cov=nb.joint_cov_nb,
-            symmetrize=nb.symmetrize_nb, nn_assign=nb.nn_assign_nb, jcbb_scan=nb.jcbb_scan_nb))
+            symmetrize=nb.symmetrize_nb, rank2_upper=nb.rank2_upper_nb,
+            nn_assign=nb.nn_assign_nb, jcbb_scan=nb.jcbb_scan_nb))
     return _NUMBA_BACKEND[0]
 
 

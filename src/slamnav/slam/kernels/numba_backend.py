@@ -229,6 +229,19 @@ def sub_outer_upper_nb(P, n, WT):  # pragma: no cover - compiled
     mirror3_nb(P, n)
 
 @_jit
+def rank2_upper_nb(P, n, u, w):  # pragma: no cover - compiled
+    # the upper triangle of P += u wᵀ + w uᵀ, then the robot block mirrored
+    for i in range(n):
+        ui, wi = u[i], w[i]
+        if ui == 0.0 and wi == 0.0:
+            continue
+        row = P[i]
+        for j in range(i, n):
+            row[j] += ui * w[j] + wi * u[j]
+    mirror3_nb(P, n)
+
+
+@_jit
 def mirror_upper_nb(P, n):  # pragma: no cover - compiled
     b = 64                             # tiles: the column reads stay in cache
     for i0 in range(0, n, b):

@@ -253,6 +253,14 @@ def fused_update_upper_numpy(x, P, N, slots, z, R, off, xl=None):
     return d2
 
 
+def rank2_upper_numpy(P, n, u, w):
+    """``P[:n, :n] += u wᵀ + w uᵀ`` (symmetric rank 2; the invariant EKF's transport).
+    Written in full here; the upper triangle and the robot block are what is read."""
+    B = P[:n, :n]
+    B += np.outer(u, w)
+    B += np.outer(w, u)
+
+
 def mirror_upper_numpy(P, n):
     """Copy the upper triangle of ``P[:n, :n]`` onto the lower one, in place."""
     B = P[:n, :n]
