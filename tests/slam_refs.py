@@ -1,5 +1,6 @@
 """Shared by the tests of the filter's self-calibration states (range bias, turn
-scale): noisy sightings of known landmarks, and ``slamnav slam`` on a written event log
+scale) and its forms (invariant): noisy sightings of known landmarks, a filter whose
+landmarks are correlated with the pose, and ``slamnav slam`` on a written event log
 with a ``--config`` TOML."""
 
 import json
@@ -35,3 +36,24 @@ def slam_with_config(tmp_path, records, config_text, capsys=None):
     err = capsys.readouterr().err.strip().splitlines() if capsys is not None else None
     summ = out / "summary.json"
     return rc, err, (json.loads(summ.read_text()) if summ.exists() else None)
+
+
+def correlated_filter(rng, n=6, **settings):
+    """An EKF (known ids) with n landmarks seen from a start σ (0.1, 0.1, 0.05), then
+    four predictions each followed by sightings of landmarks 0, 2, 4: every block of P
+    correlated, deferred predictions flushed, lower triangle mirrored."""
+    from slamnav.config.slam import SlamSettings
+    from slamnav.slam import EkfSlam
+    from slamnav.types import Odom
+    e = EkfSlam(SlamSettings(association="known", initial_pose_std=(0.1, 0.1, 0.05),
+                             sigma_range_m=0.1, sigma_bearing_rad=0.02, **settings))
+    e.update(0.0, np.column_stack([rng.uniform(1, 6, n), rng.uniform(-2, 2, n)]),
+             list(range(n)))
+    for t in range(4):
+        e.predict(Odom(t + 1.0, np.array([0.3, 0.05, 0.3 * (-1) ** t]),
+                       np.diag([0.01, 0.02, 0.003])))
+        e.update(t + 1.0, np.column_stack([rng.uniform(1, 6, 3), rng.uniform(-1, 1, 3)]),
+                 [0, 2, 4])
+    e._flush()
+    e._mirror()
+    return e

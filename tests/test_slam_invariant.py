@@ -10,7 +10,7 @@ import pytest
 from scipy import linalg, stats
 
 from kernel_refs import NB
-from slam_refs import observe
+from slam_refs import correlated_filter, observe
 from slamnav.config.slam import SlamSettings
 from slamnav.geometry import wrap_angle
 from slamnav.models.motion import odometry_step
@@ -22,22 +22,9 @@ needs_nb = pytest.mark.skipif(NB is None, reason="numba not installed")
 _J = np.array([[0.0, -1.0], [1.0, 0.0]])
 
 
-def _filter(rng, n=6, **kw):
-    """A filter with n landmarks, correlated with the pose, deferred predictions
-    flushed (the state the update starts from)."""
+def _filter(rng, **kw):
     kw.setdefault("kernels", "numpy")
-    e = EkfSlam(SlamSettings(association="known", initial_pose_std=(0.1, 0.1, 0.05),
-                             sigma_range_m=0.1, sigma_bearing_rad=0.02, **kw))
-    e.update(0.0, np.column_stack([rng.uniform(1, 6, n), rng.uniform(-2, 2, n)]),
-             list(range(n)))
-    for t in range(3):
-        e.predict(Odom(t + 1.0, np.array([0.3, 0.05, 0.3 * (-1) ** t]),
-                       np.diag([0.01, 0.02, 0.003])))
-        e.update(t + 1.0, np.column_stack([rng.uniform(1, 6, 2), rng.uniform(-1, 1, 2)]),
-                 [0, 3])
-    e._flush()
-    e._mirror()
-    return e
+    return correlated_filter(rng, invariant=True, **kw)
 
 
 def _group(x, n):
@@ -55,13 +42,13 @@ def test_the_correction_is_the_group_exponential():
     """x0 + δ (a standard update's correction) becomes exp(ξ) x0 with ξ = T(x0)⁻¹ δ,
     computed here with scipy's matrix exponential of the Lie algebra element."""
     rng = np.random.default_rng(1)
-    e = _filter(rng, invariant=True)
+    e = _filter(rng)
     n, N = e._n, e._N
     x0 = e._x[:N].copy()
     for scale in (1e-8, 0.05, 0.6):
         d = rng.normal(0, scale, N)
         e._x[:N] = x0 + d
-        e._retract(x0)
+        e._retract(x0, float(e._P[2, 2]))
         th = d[2]
         A = np.zeros((3 + n, 3 + n))
         A[:2, :2] = th * _J
@@ -80,7 +67,7 @@ def test_the_covariance_is_carried_to_the_new_estimate(kernels):
     """P ← M P Mᵀ, M = T(x) T(x0)⁻¹ = I + J(x − x0) e_θᵀ on the positions, from the
     upper triangle alone (the lower one is poisoned first)."""
     rng = np.random.default_rng(2)
-    e = _filter(rng, invariant=True, kernels=kernels)
+    e = _filter(rng, kernels=kernels)
     N = e._N
     x0 = e._x[:N].copy()
     P0 = e._P[:N, :N].copy()
@@ -88,7 +75,7 @@ def test_the_covariance_is_carried_to_the_new_estimate(kernels):
     low = il[0] >= 3                                # the robot block stays full
     e._P[il[0][low], il[1][low]] = np.nan
     e._x[:N] = x0 + rng.normal(0, 0.2, N)
-    e._retract(x0)
+    e._retract(x0, float(P0[2, 2]))
     M = np.eye(N)
     pos = [0] + list(range(3, N, 2))
     for j in pos:
@@ -97,6 +84,21 @@ def test_the_covariance_is_carried_to_the_new_estimate(kernels):
     e._mirror()
     assert np.allclose(e._P[:N, :N], want, atol=1e-12)
     assert np.linalg.eigvalsh(e._P[:N, :N]).min() > 0
+
+
+def test_with_the_heading_unknown_the_standard_correction_is_kept():
+    """P_θθ ≥ 1 rad² before the update: x and P stay as the standard update left them
+    (counted); carried there, P ran away in the stress test's blind wander."""
+    e = _filter(np.random.default_rng(5))
+    N = e._N
+    x0 = e._x[:N].copy()
+    e._x[:N] = x0 + 0.3
+    x1, P1 = e._x[:N].copy(), e._P[:N, :N].copy()
+    e._retract(x0, 1.0)
+    assert np.array_equal(e._x[:N], x1) and np.array_equal(e._P[:N, :N], P1)
+    assert e.counts["invariant_standard"] == 1
+    e._retract(x0, 0.99)
+    assert not np.array_equal(e._x[:N], x1) and e.counts["invariant_standard"] == 1
 
 
 def _run(seed, pose0=(0.0, 0.0, 0.0), steps=60, **kw):

@@ -10,7 +10,7 @@ import pytest
 from scipy import stats
 
 from kernel_refs import NB
-from slam_refs import observe
+from slam_refs import correlated_filter, observe
 from slamnav.config.slam import SlamSettings
 from slamnav.geometry import wrap_angle
 from slamnav.geometry.numdiff import numerical_jacobian
@@ -43,20 +43,9 @@ def test_motion_jacobian_in_e_matches_finite_differences():
 def _filter(rng, sb=0.0, n=6, kernels="numpy", fej=False, walk=0.02, split=False):
     """A filter with n landmarks, a turn-scale state (and a range bias with sb > 0)
     correlated with everything."""
-    e = EkfSlam(SlamSettings(association="known", initial_pose_std=(0.1, 0.1, 0.05),
-                             turn_scale_std=0.1, turn_scale_walk=walk,
-                             turn_scale_split=split, range_bias_std_m=sb, kernels=kernels, sigma_range_m=0.1,
-                             sigma_bearing_rad=0.02, fej=fej))
-    e.update(0.0, np.column_stack([rng.uniform(1, 6, n), rng.uniform(-2, 2, n)]),
-             list(range(n)))
-    for t in range(4):
-        e.predict(Odom(t + 1.0, np.array([0.3, 0.05, 0.3 * (-1) ** t]),
-                       np.diag([0.01, 0.02, 0.003])))
-        e.update(t + 1.0, np.column_stack([rng.uniform(1, 6, 3), rng.uniform(-1, 1, 3)]),
-                 [0, 2, 4])
-    e._flush()
-    e._mirror()
-    return e
+    return correlated_filter(rng, n, turn_scale_std=0.1, turn_scale_walk=walk,
+                             turn_scale_split=split, range_bias_std_m=sb, kernels=kernels,
+                             fej=fej)
 
 
 def _rot(th):
