@@ -42,7 +42,8 @@ def dataset_settings(ds: Dataset, overrides: dict[str, Any] | None = None, *,
     base = {**ds.slam_defaults, "initial_pose": tuple(float(v) for v in ds.start_pose)}
     base["association"] = "known" if known_ids else base.get("association", "nn")
     known = over.get("association", base["association"]) == "known"
-    data: dict[str, Any] = merge_slam_defaults(base, ds.slam_defaults_known, over, known)
+    data: dict[str, Any] = merge_slam_defaults(
+        base, dict(getattr(ds, "slam_defaults_known", None) or {}), over, known)
     return load_settings(SlamSettings, data, source=f"{ds.name} settings")
 
 
