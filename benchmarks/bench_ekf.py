@@ -21,6 +21,7 @@ triangle, half of that traffic).
 
     .venv/bin/python benchmarks/bench_ekf.py
     .venv/bin/python benchmarks/bench_ekf.py --sizes 20 80 320 1000 --repeat 5
+    .venv/bin/python benchmarks/bench_ekf.py --no-rtb --set invariant=true   # a form's cost
 """
 
 from __future__ import annotations
@@ -63,13 +64,14 @@ def landmarks(rng, n):
 
 
 KERNELS = "numba"      # --kernels: the backend the filters below use
+EXTRA: dict = {}       # --set: further SlamSettings of the filters below
 
 
 def build_slamnav(L, rng, association="known"):
     """A filter that has mapped all landmarks L (one scan seeing them all)."""
     ekf = EkfSlam(SlamSettings(association=association, sigma_range_m=0.1,
                                sigma_bearing_rad=0.01, initial_pose_std=(0.1, 0.1, 0.02),
-                               kernels=KERNELS))
+                               kernels=KERNELS, **EXTRA))
     Z = h_batch(np.zeros(3), L) + rng.normal(0, [0.1, 0.01], (len(L), 2))
     ekf.update(0.0, Z, list(range(len(L))))
     d = np.array([0.1, 0.0, 0.01])
@@ -199,9 +201,18 @@ def main(argv=None):
                     help="largest n for RTB joseph=False (Joseph runs up to 1000)")
     ap.add_argument("--kernels", choices=["numba", "numpy", "auto"], default="numba",
                     help="slamnav kernel backend (default numba: the compiled filter)")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="a SlamSettings key of slamnav's filter (TOML value), e.g. "
+                         "invariant=true; repeatable")
     a = ap.parse_args(argv)
     global KERNELS
     KERNELS = a.kernels
+    import tomllib
+    for kv in a.set:
+        k, _, v = kv.partition("=")
+        EXTRA[k.strip()] = tomllib.loads(f"v = {v.strip()}")["v"]
+    if EXTRA:
+        print(f"slamnav settings: {EXTRA}")
     rng = np.random.default_rng(1)
     have_rtb = not a.no_rtb
     if have_rtb:

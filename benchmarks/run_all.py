@@ -2,7 +2,7 @@
 
 Each prints its own table with the peer measured in the same run. Extra arguments
 after `--only NAME ...` pick some of them: ekf, plan, field, datasets, sweep, grid,
-rosbag, backends.
+rosbag, backends, ekf_forms.
 """
 
 from __future__ import annotations
@@ -13,7 +13,8 @@ import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-ORDER = ["ekf", "field", "plan", "datasets", "sweep", "grid", "rosbag", "backends"]
+ORDER = ["ekf", "ekf_forms", "field", "plan", "datasets", "sweep", "grid", "rosbag",
+         "backends"]
 
 
 def main() -> int:

@@ -48,7 +48,7 @@ def test_the_correction_is_the_group_exponential():
     for scale in (1e-8, 0.05, 0.6):
         d = rng.normal(0, scale, N)
         e._x[:N] = x0 + d
-        e._retract(x0, float(e._P[2, 2]))
+        e._retract(x0)
         th = d[2]
         A = np.zeros((3 + n, 3 + n))
         A[:2, :2] = th * _J
@@ -75,7 +75,7 @@ def test_the_covariance_is_carried_to_the_new_estimate(kernels):
     low = il[0] >= 3                                # the robot block stays full
     e._P[il[0][low], il[1][low]] = np.nan
     e._x[:N] = x0 + rng.normal(0, 0.2, N)
-    e._retract(x0, float(P0[2, 2]))
+    e._retract(x0)
     M = np.eye(N)
     pos = [0] + list(range(3, N, 2))
     for j in pos:
@@ -86,19 +86,22 @@ def test_the_covariance_is_carried_to_the_new_estimate(kernels):
     assert np.linalg.eigvalsh(e._P[:N, :N]).min() > 0
 
 
-def test_with_the_heading_unknown_the_standard_correction_is_kept():
-    """P_θθ ≥ 1 rad² before the update: x and P stay as the standard update left them
-    (counted); carried there, P ran away in the stress test's blind wander."""
+def test_a_heading_correction_beyond_90_degrees_is_kept_standard():
+    """|Δθ| > 90°: x and P stay as the standard update left them (counted); the
+    kernels wrap θ, so such a correction's angle may be off by 2π, and the stress
+    test's blind wander ran away on it."""
     e = _filter(np.random.default_rng(5))
     N = e._N
     x0 = e._x[:N].copy()
-    e._x[:N] = x0 + 0.3
-    x1, P1 = e._x[:N].copy(), e._P[:N, :N].copy()
-    e._retract(x0, 1.0)
-    assert np.array_equal(e._x[:N], x1) and np.array_equal(e._P[:N, :N], P1)
-    assert e.counts["invariant_standard"] == 1
-    e._retract(x0, 0.99)
-    assert not np.array_equal(e._x[:N], x1) and e.counts["invariant_standard"] == 1
+    for dth, kept in ((2.0, True), (-1.6, True), (1.5, False)):
+        e._x[:N] = x0 + 0.3
+        e._x[2] = wrap_angle(x0[2] + dth)
+        x1, P1 = e._x[:N].copy(), e._P[:N, :N].copy()
+        before = e.counts["invariant_standard"]
+        e._retract(x0)
+        same = np.array_equal(e._x[:N], x1) and np.array_equal(e._P[:N, :N], P1)
+        assert same == kept and e.counts["invariant_standard"] == before + kept
+        e._x[:N], e._P[:N, :N] = x0, P1
 
 
 def _run(seed, pose0=(0.0, 0.0, 0.0), steps=60, **kw):

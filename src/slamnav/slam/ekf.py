@@ -109,6 +109,8 @@ class Belief(NamedTuple):
 
 
 _NO_CTX = contextlib.nullcontext()
+#: the invariant form's largest heading correction (see EkfSlam._retract)
+_MAX_TURN = 0.5 * math.pi
 _new = object.__new__
 _set_index, _set_kind = Decision.index.__set__, Decision.kind.__set__
 _set_lid, _set_d2 = Decision.landmark_id.__set__, Decision.d2.__set__
@@ -867,7 +869,6 @@ class EkfSlam:
                 sl, zg = (slots, zs) if b - a == k else (slots[a:b], zs[a:b])
                 if inv:
                     x0 = self._x[:self._N].copy()
-                    ptt = float(self._P[2, 2])
                 try:
                     if self.settings.joseph:
                         d2[a:b] = self._correct_batch(zg, sl)
@@ -886,7 +887,7 @@ class EkfSlam:
                     self._skip(b - a, e)
                     continue
                 if inv:
-                    self._retract(x0, ptt)
+                    self._retract(x0)
         self.nis.extend(d2.tolist())
         self.nis_t.extend([self.t] * len(pairs))
         return d2
@@ -931,7 +932,6 @@ class EkfSlam:
             self.nis_t.append(self.t)
             return math.nan
         x0 = x[:N].copy() if self.settings.invariant else None
-        ptt = float(P[2, 2])
         x[j:j + 2] += Ka @ nu
         # rows j, j+1 and columns j, j+1, each entry of the upper triangle once
         P[:j, j] -= D[0, :j]
@@ -940,12 +940,12 @@ class EkfSlam:
         P[j + 1, j + 1:N] -= D[1, j + 1:N]
         self._lower_ok = False
         if x0 is not None:
-            self._retract(x0, ptt)
+            self._retract(x0)
         self.nis.append(d2)
         self.nis_t.append(self.t)
         return d2
 
-    def _retract(self, x0, ptt: float):
+    def _retract(self, x0):
         """Right-invariant form (``invariant``): redo the update just made, x0 → x, on
         the group. O(N²).
 
@@ -959,16 +959,17 @@ class EkfSlam:
         (a congruence: P stays PSD). Between updates the standard prediction already
         is the invariant one in these coordinates.
 
-        With the heading that unknown before the update (``ptt`` = P_θθ ≥ 1 rad²) the
-        first-order error model is void in either form; the standard correction is kept
-        then (counted in ``invariant_standard``): carried to a correction of metres, P
-        grew by |Δx|² P_θθ per update and ran away (the stress test's blind wander).
+        A heading correction beyond ±90° (``_MAX_TURN``) is kept as the standard
+        update made it (counted in ``invariant_standard``): the kernels wrap θ, so
+        beyond ±π the correction's own angle is lost, and ξ̂ computed from a wrapped
+        one turned the map by the wrong angle (the stress test's blind wander, after
+        P_θθ ≈ 1 rad²: P ran to 1e43 within a second).
         """
-        if ptt >= 1.0:
-            self.counts["invariant_standard"] += 1
-            return
         x, P, N, n = self._x, self._P, self._N, self._n
         dth = wrap_angle(float(x[2] - x0[2]))
+        if abs(dth) > _MAX_TURN:
+            self.counts["invariant_standard"] += 1
+            return
         ix = np.empty(n + 1, dtype=np.int64)
         ix[0] = 0
         ix[1:] = 3 + 2 * np.arange(n)

@@ -230,14 +230,13 @@ def sub_outer_upper_nb(P, n, WT):  # pragma: no cover - compiled
 
 @_jit
 def rank2_upper_nb(P, n, u, w):  # pragma: no cover - compiled
-    # the upper triangle of P += u wᵀ + w uᵀ, then the robot block mirrored
+    # the upper triangle of P += u wᵀ + w uᵀ, then the robot block mirrored; slices
+    # from the diagonal, as in sub_outer_upper_rows_nb (the loop vectorises)
     for i in range(n):
         ui, wi = u[i], w[i]
-        if ui == 0.0 and wi == 0.0:
-            continue
-        row = P[i]
-        for j in range(i, n):
-            row[j] += ui * w[j] + wi * u[j]
+        row, uu, ww = P[i, i:n], u[i:n], w[i:n]
+        for j in range(n - i):
+            row[j] += ui * ww[j] + wi * uu[j]
     mirror3_nb(P, n)
 
 
