@@ -159,55 +159,42 @@ def test_it_differs_from_the_standard_form():
     assert np.abs(a.state - s.state).max() > 1e-4
 
 
-def _inv_nees(e, x):
-    """The pose NEES in the invariant error's coordinates: ξ = log(X X̂⁻¹), P_ξ =
-    T⁻¹ P T⁻ᵀ (the filter's Gaussian lives there; in x, y, θ a large heading error
-    bends it)."""
-    ph, P = e.pose, e.pose_cov
-    th = wrap_angle(x[2] - ph[2])
-    c, s = math.cos(th), math.sin(th)
-    a, b = (s / th, (1 - c) / th) if abs(th) > 1e-9 else (1.0, 0.0)
-    xp = np.linalg.solve([[a, -b], [b, a]], x[:2] - np.array([[c, -s], [s, c]]) @ ph[:2])
-    xi = np.r_[xp, th]
-    T = np.eye(3)
-    T[:2, 2] = _J @ ph[:2]
-    Pxi = np.linalg.solve(T, np.linalg.solve(T, P).T)
-    return float(xi @ np.linalg.solve(Pxi, xi))
-
-
-def _unknown_heading(seed, **kw):
-    """A start heading drawn with σ 0.5 rad (the filter knows the σ), then 150 steps
-    past 20 landmarks; returns the final pose's NEES in the invariant coordinates."""
-    rng = np.random.default_rng(seed)
-    L = rng.uniform(-10, 10, (20, 2))
-    x = np.array([0.0, 0.0, rng.normal(0, 0.5)])
-    e = EkfSlam(SlamSettings(association="known", sigma_range_m=0.1,
-                             sigma_bearing_rad=0.02, kernels="numpy",
-                             initial_pose_std=(0.0, 0.0, 0.5), **kw))
-    Q = np.diag([0.02 ** 2, 0.01 ** 2, 0.01 ** 2])
-    for k in range(150):
-        d = np.array([0.3, 0.0, 0.06 if k < 60 else -0.03])
-        x = np.array(odometry_step(*x, *(d + rng.multivariate_normal(np.zeros(3), Q)))[:3])
-        e.predict(Odom(k + 1.0, d, Q))
-        rel = L - x[:2]
-        b = wrap_angle(np.arctan2(rel[:, 1], rel[:, 0]) - x[2])
-        vis = np.flatnonzero((np.hypot(rel[:, 0], rel[:, 1]) < 6) & (np.abs(b) < 1.0))
-        if vis.size:
-            e.update(k + 1.0, observe(rng, L, x, vis), vis.tolist())
-    return _inv_nees(e, x)
-
-
 def test_consistent_over_seeds_where_the_standard_ekf_is_not():
-    """Over 40 seeds with the start heading unknown to σ 0.5 rad: the invariant
-    filter's final pose NEES sums inside χ²(120)'s 99.9 % band; the standard EKF's
-    (same data) far above it (measured 2026-12-18: 137 and 1315 against the band
-    [75, 178]; see docs/ekf-internals.md)."""
+    """Over 40 seeds with the start heading unknown to σ 0.5 rad (150 steps of
+    ``heading_unknown_drive``): the invariant filter's final pose NEES, in its own
+    error's coordinates, sums inside χ²(120)'s 99.9 % band; the standard EKF's (same
+    data) far above it (measured 2026-12-18: 137 and 1432 against the band [75, 178];
+    see docs/ekf-internals.md)."""
+    from slamnav.experiments.consistency import heading_unknown_drive
     seeds = range(40)
     lo, hi = stats.chi2.ppf([0.0005, 0.9995], 3 * len(seeds))
-    inv = sum(_unknown_heading(s, invariant=True) for s in seeds)
+    inv = sum(heading_unknown_drive(s, 0.5, 150, invariant=True)[1][-1] for s in seeds)
+    std = sum(heading_unknown_drive(s, 0.5, 150)[1][-1] for s in seeds)
     assert lo < inv < hi
-    std = sum(_unknown_heading(s) for s in seeds)
     assert std > hi
+
+
+def test_the_invariant_nees_is_the_error_of_the_group():
+    """true = exp(ξ) · estimate with P_ξ given: the metric returns ξᵀ P_ξ⁻¹ ξ from the
+    x, y, θ covariance T P_ξ Tᵀ, for a heading error of 1 rad too; for a small one it
+    is the x, y, θ NEES."""
+    from slamnav.metrics import invariant_pose_nees, pose_nees
+    rng = np.random.default_rng(0)
+    for th in (1e-12, 0.3, 1.0, -2.5):
+        est = np.array([3.0, -2.0, 0.4])
+        A = rng.normal(size=(3, 3))
+        Pxi = A @ A.T + 0.1 * np.eye(3)                 # (ρx, ρy, θ) order
+        xi = np.array([0.2, -0.1, th])
+        X = linalg.expm(np.array([[0, -th, xi[0]], [th, 0, xi[1]], [0, 0, 0]])) \
+            @ _group(est, 0)
+        true = np.array([X[0, 2], X[1, 2], wrap_angle(est[2] + th)])
+        T = np.eye(3)
+        T[:2, 2] = _J @ est[:2]
+        v = invariant_pose_nees(est[None], (T @ Pxi @ T.T)[None], true[None])
+        assert v[0] == pytest.approx(xi @ np.linalg.solve(Pxi, xi), rel=1e-9)
+        if abs(th) < 1e-6:
+            _, w = pose_nees([0.0], est[None], (T @ Pxi @ T.T)[None], [0.0], true[None])
+            assert w[0] == pytest.approx(v[0], rel=1e-6)
 
 
 @needs_nb

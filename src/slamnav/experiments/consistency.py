@@ -285,3 +285,53 @@ def write_study(groups: Sequence[GroupStudy], out_dir: str | Path,
 
 __all__ = ["Curve", "GroupStudy", "SERIES", "average_over_runs", "chi2_band",
            "map_nees_check", "study", "study_table", "write_study"]
+
+
+def heading_unknown_drive(seed: int, sigma0: float, steps: int = 200, **settings):
+    """A drive that starts with the heading unknown: the robot's start heading is drawn
+    from N(0, σ0²) (the filter is told σ0 and starts at heading 0), then ``steps``
+    odometry steps of 0.3 m (turning left 0.06 rad per step for 60 steps, then right
+    0.03, alternating) past 20 landmarks in a 20 × 20 m square, seen to 6 m within
+    ±1 rad with known ids (σ 0.1 m, 0.02 rad); odometry noise σ (0.02 m, 0.01 m,
+    0.01 rad) per step, known to the filter. Everything drawn from
+    ``numpy.random.default_rng(seed)``.
+
+    ``settings`` are further ``SlamSettings`` (e.g. ``invariant=True``, ``fej=True``).
+
+    Returns
+    -------
+    nees, nees_invariant : ndarray, shape (steps,)
+        The pose NEES after each step in x, y, θ and in the invariant error's
+        coordinates (:func:`slamnav.metrics.consistency.invariant_pose_nees`).
+    """
+    from ..config.slam import SlamSettings
+    from ..geometry import wrap_angle
+    from ..metrics.consistency import invariant_pose_nees
+    from ..models.motion import odometry_step
+    from ..slam import EkfSlam
+    from ..types import Odom
+
+    rng = np.random.default_rng(seed)
+    L = rng.uniform(-10, 10, (20, 2))
+    x = np.array([0.0, 0.0, rng.normal(0, sigma0)])
+    settings.setdefault("kernels", "numpy")
+    e = EkfSlam(SlamSettings(association="known", sigma_range_m=0.1, sigma_bearing_rad=0.02,
+                             initial_pose_std=(0.0, 0.0, sigma0), **settings))
+    Q = np.diag([0.02 ** 2, 0.01 ** 2, 0.01 ** 2])
+    est, cov, true = np.empty((steps, 3)), np.empty((steps, 3, 3)), np.empty((steps, 3))
+    for k in range(steps):
+        d = np.array([0.3, 0.0, 0.06 if (k // 60) % 2 == 0 else -0.03])
+        x = np.array(odometry_step(*x, *(d + rng.multivariate_normal(np.zeros(3), Q)))[:3])
+        e.predict(Odom(k + 1.0, d, Q))
+        rel = L - x[:2]
+        br = wrap_angle(np.arctan2(rel[:, 1], rel[:, 0]) - x[2])
+        vis = np.flatnonzero((np.hypot(rel[:, 0], rel[:, 1]) < 6) & (np.abs(br) < 1.0))
+        if vis.size:
+            r = np.hypot(rel[vis, 0], rel[vis, 1]) + rng.normal(0, 0.1, vis.size)
+            e.update(k + 1.0, np.c_[r, wrap_angle(br[vis] + rng.normal(0, 0.02, vis.size))],
+                     vis.tolist())
+        est[k], cov[k], true[k] = e.pose, e.pose_cov, x
+    err = est - true
+    err[:, 2] = wrap_angle(err[:, 2])
+    from ..metrics.consistency import mahalanobis2
+    return mahalanobis2(err, cov), invariant_pose_nees(est, cov, true)

@@ -4,7 +4,8 @@ All take plain arrays; angles are compared with :func:`slamnav.geometry.wrap_ang
 """
 
 from .trajectory import align_to_start, ate_rmse, interpolate_poses, position_errors
-from .consistency import chi2_band, chi2_interval, map_nees, nis, pose_nees
+from .consistency import (chi2_band, chi2_interval, invariant_pose_nees, map_nees, nis,
+                          pose_nees)
 from .mapping import LandmarkMatch, map_rmse, match_landmarks
 from .evaluate import truth_arrays
 from .association import association_scores
@@ -13,7 +14,7 @@ from .scores import (SCORE_KEYS, TRAJECTORY_KEYS, Evaluation, evaluate, relative
                      umeyama_se2, unique_stamps)
 
 __all__ = ["align_to_start", "ate_rmse", "interpolate_poses", "position_errors",
-           "chi2_band", "chi2_interval", "map_nees", "nis", "pose_nees",
+           "chi2_band", "chi2_interval", "invariant_pose_nees", "map_nees", "nis", "pose_nees",
            "LandmarkMatch", "map_rmse", "match_landmarks", "truth_arrays",
            "SCORE_KEYS", "TRAJECTORY_KEYS", "Evaluation", "evaluate", "relative_pose_errors",
            "rpe_pairs_by_path", "trajectory_errors", "trajectory_scores", "truth_at",

@@ -11,7 +11,8 @@ import numpy as np
 from ..geometry import wrap_angle
 from .trajectory import interpolate_poses
 
-__all__ = ["mahalanobis2", "pose_nees", "map_nees", "nis", "chi2_band", "chi2_interval"]
+__all__ = ["mahalanobis2", "pose_nees", "invariant_pose_nees", "map_nees", "nis",
+           "chi2_band", "chi2_interval"]
 
 
 def mahalanobis2(e, covs):
@@ -74,6 +75,49 @@ def pose_nees(t_est, poses_est, covs_est, t_ref, poses_ref, min_det: float = 1e-
     e = poses_est[ok] - ref
     e[:, 2] = wrap_angle(e[:, 2])
     return t_est[ok], mahalanobis2(e, covs[ok])
+
+
+def invariant_pose_nees(poses_est, covs_est, poses_true):
+    """Pose NEES in the right-invariant error's coordinates, one per row.
+
+    The error is ξ = log(X X̂⁻¹) on SE(2) (true = exp(ξ) · estimate) and its
+    covariance P_ξ = T⁻¹ P T⁻ᵀ, where δ = T ξ maps it to the x, y, θ error to first
+    order (T = I plus the heading column (−ŷ, x̂)). That is where the invariant EKF's
+    Gaussian lives (``SlamSettings.invariant``): for a heading uncertain by tens of
+    degrees a consistent filter's x, y, θ NEES is bent upwards by the rotation, this
+    one is not. For a small heading error the two agree.
+
+    Parameters
+    ----------
+    poses_est : ndarray, shape (m, 3)
+    covs_est : ndarray, shape (m, 3, 3)
+        x, y, θ covariances (what the filters write).
+    poses_true : ndarray, shape (m, 3)
+
+    Returns
+    -------
+    ndarray, shape (m,)
+        χ²(3) under a consistent filter; NaN for a singular covariance.
+    """
+    est = np.asarray(poses_est, float).reshape(-1, 3)
+    covs = np.asarray(covs_est, float).reshape(-1, 3, 3)
+    ref = np.asarray(poses_true, float).reshape(-1, 3)
+    th = wrap_angle(ref[:, 2] - est[:, 2])
+    c, s = np.cos(th), np.sin(th)
+    small = np.abs(th) < 1e-9
+    safe = np.where(small, 1.0, th)
+    a = np.where(small, 1.0 - th * th / 6.0, s / safe)      # V(θ) = [[a, −b], [b, a]]
+    b = np.where(small, 0.5 * th, (1.0 - c) / safe)
+    # ρ = V⁻¹ (p − R(θ) p̂)
+    qx = ref[:, 0] - (c * est[:, 0] - s * est[:, 1])
+    qy = ref[:, 1] - (s * est[:, 0] + c * est[:, 1])
+    det = a * a + b * b
+    xi = np.column_stack([(a * qx + b * qy) / det, (a * qy - b * qx) / det, th])
+    Tinv = np.repeat(np.eye(3)[None], len(est), axis=0)
+    Tinv[:, 0, 2] = est[:, 1]                               # T⁻¹: minus the column
+    Tinv[:, 1, 2] = -est[:, 0]
+    Pxi = Tinv @ covs @ Tinv.transpose(0, 2, 1)
+    return mahalanobis2(xi, Pxi)
 
 
 def map_nees(means, covs, true_means):
