@@ -30,6 +30,11 @@ kept in buffers with spare capacity that double when full.
   predict keeps P_r,e exact (O(1)) and the deferred cross block gains one running
   vector: P_rm ← Π P_rm + h P_em with h ← G h + (0, 0, dθ) per prediction.
   :attr:`EkfSlam.turn_scale` is (1 + e, σ_e).
+* right-invariant option (``invariant``): after each update the correction is redone
+  on the group SE_{1+n}(2) and P is carried to the new estimate (``_retract``, a
+  rank-2 congruence, O(N²)); predict and the update kernels are shared with the
+  standard form, which is the same filter in other error coordinates (Barrau &
+  Bonnabel 2015).
 """
 
 from __future__ import annotations
