@@ -35,6 +35,7 @@ import warnings
 
 import numpy as np
 
+from slamnav.config.base import parse_assignments
 from slamnav.config.slam import SlamSettings
 from slamnav.models.range_bearing import h_batch
 from slamnav.slam import EkfSlam
@@ -207,10 +208,7 @@ def main(argv=None):
     a = ap.parse_args(argv)
     global KERNELS
     KERNELS = a.kernels
-    import tomllib
-    for kv in a.set:
-        k, _, v = kv.partition("=")
-        EXTRA[k.strip()] = tomllib.loads(f"v = {v.strip()}")["v"]
+    EXTRA.update(parse_assignments(a.set))
     if EXTRA:
         print(f"slamnav settings: {EXTRA}")
     rng = np.random.default_rng(1)

@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Iterable, Sequence
 
 import numpy as np
-from ..metrics.consistency import chi2_band
+from ..metrics.consistency import chi2_band, invariant_pose_nees, mahalanobis2
 
 #: series names written by the runners: (time key, value key, dof)
 SERIES = {
@@ -284,7 +284,7 @@ def write_study(groups: Sequence[GroupStudy], out_dir: str | Path,
 
 
 __all__ = ["Curve", "GroupStudy", "SERIES", "average_over_runs", "chi2_band",
-           "map_nees_check", "study", "study_table", "write_study"]
+           "heading_unknown_drive", "map_nees_check", "study", "study_table", "write_study"]
 
 
 def heading_unknown_drive(seed: int, sigma0: float, steps: int = 200, **settings):
@@ -306,7 +306,6 @@ def heading_unknown_drive(seed: int, sigma0: float, steps: int = 200, **settings
     """
     from ..config.slam import SlamSettings
     from ..geometry import wrap_angle
-    from ..metrics.consistency import invariant_pose_nees
     from ..models.motion import odometry_step
     from ..slam import EkfSlam
     from ..types import Odom
@@ -333,5 +332,4 @@ def heading_unknown_drive(seed: int, sigma0: float, steps: int = 200, **settings
         est[k], cov[k], true[k] = e.pose, e.pose_cov, x
     err = est - true
     err[:, 2] = wrap_angle(err[:, 2])
-    from ..metrics.consistency import mahalanobis2
     return mahalanobis2(err, cov), invariant_pose_nees(est, cov, true)
