@@ -190,6 +190,55 @@ def test_mrclam_fej_and_invariant_keep_the_heading_consistent():
     assert max(med[True], med["inv"]) < 3.0 < 30.0 < med[False]
 
 
+@pytest.mark.slow
+def test_mrclam_misread_ids_are_gated_and_only_they():
+    """Dataset 2 robot 3 (known ids): the camera misreads a barcode now and then, and
+    the sighting lies metres or tens of degrees from the landmark its id names. The
+    loader's gate (χ²(2) 1 − 10⁻⁶) refuses exactly those: every refused sighting is
+    ≥ 0.75 m or ≥ 8° from Vicon's prediction for its id, and few gross ones are fused
+    (Vicon's own glitches). Fused, they bend the run (measured 2026-12-18: ATE 0.35 →
+    0.12 m, pose NEES median 9.99 → 1.84)."""
+    from slamnav.datasets.validation import nees_summary, pose_nees
+    from slamnav.geometry import wrap_angle
+    from slamnav.metrics.scores import truth_at
+    from slamnav.slam.ekf import EkfSlam
+    from slamnav.slam.run import PredictStep, ScanStep, iter_steps
+
+    ds = load_dataset("mrclam", need("mrclam_dataset2"), robot=3, known_ids=True)
+    s = dataset_settings(ds, known_ids=True)
+    assert s.outlier_gate_prob == 0.999999
+    lm = dict(zip(ds.truth.landmark_ids.tolist(), ds.truth.landmarks))
+    tt, X = ds.truth.t, ds.truth.poses()
+    e = EkfSlam(s)
+    gross = []      # (refused, gross against Vicon) per sighting of a mapped landmark
+    rows = []
+    for st in iter_steps(ds.records):
+        if type(st) is PredictStep:
+            e.predict(st.odom)
+        elif type(st) is ScanStep:
+            x = X[min(np.searchsorted(tt, st.t), len(tt) - 1)]
+            for d in e.update(st.t, st.z, st.ids):
+                if d.kind not in ("matched", "outlier"):
+                    continue
+                v = lm[st.ids[d.index]] - x[:2]
+                er = st.z[d.index, 0] - np.hypot(*v)
+                eb = wrap_angle(st.z[d.index, 1] - np.arctan2(v[1], v[0]) + x[2])
+                gross.append((d.kind == "outlier", abs(er) > 0.75 or abs(eb) > np.radians(8)))
+        else:
+            rows.append((st.t, e.pose, e.pose_cov))
+    g = np.array(gross)
+    assert g[:, 0].sum() >= 5 and g[g[:, 0], 1].all()        # refused: all gross
+    assert (g[:, 1] & ~g[:, 0]).sum() <= 3                   # gross but fused: Vicon's
+    assert e.counts["outlier"] == g[:, 0].sum()
+    t = np.array([r[0] for r in rows])
+    P = np.array([r[1] for r in rows])
+    C = np.array([r[2] for r in rows])
+    ok, ref = truth_at(tt, X, t)
+    ate = float(np.sqrt(np.mean(np.sum((P[ok, :2] - ref[:, :2]) ** 2, axis=1))))
+    nees = nees_summary(pose_nees(t, P, C, ds.truth))["median"]
+    assert ate < 0.2 and nees <= 6, (ate, nees)
+
+
 @pytest.mark.parametrize("key", ["omega_scale", "v_scale"])
 def test_mrclam_scale_must_be_positive(key):
     from slamnav.errors import InputError

@@ -83,6 +83,12 @@ def test_known_ids_take_the_invariant_form_and_a_users_form_wins(tmp_path):
     forms = lambda s: (s.fej, s.invariant)  # noqa: E731
     assert forms(dataset_settings(ds)) == (True, False)
     assert forms(dataset_settings(ds, known_ids=True)) == (False, True)
+    # misread ids: gated with known ids only (unknown association has its own gates)
+    assert dataset_settings(ds, known_ids=True).outlier_gate_prob == 0.999999
+    assert dataset_settings(ds).outlier_gate_prob == 1.0
+    assert dataset_settings(ds, {"outlier_gate_prob": 1.0}, known_ids=True).outlier_gate_prob == 1
+    assert dataset_settings(ds, {"outlier_gate_prob": 0.99},
+                            known_ids=True).outlier_gate_prob == 0.99
     assert forms(dataset_settings(ds, {"association": "known"})) == (False, True)
     assert forms(dataset_settings(ds, {"fej": True}, known_ids=True)) == (True, False)
     assert forms(dataset_settings(ds, {"invariant": True})) == (False, True)

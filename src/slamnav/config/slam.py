@@ -128,6 +128,11 @@ class SlamSettings(Settings):
         Wider gate (Bailey's second gate): an unmatched observation whose d² to some
         landmark is below this quantile is ambiguous and dropped; beyond it, it starts
         a new landmark. Must be ≥ ``gate_prob``.
+    outlier_gate_prob : float
+        Known association: a sighting whose d² to its own landmark lies beyond this
+        χ²(2) quantile is not fused (a misread id; decision and count ``outlier``).
+        1 = no gate: every sighting is fused, as the thesis does. Ignored with unknown
+        association (its gates already keep such a sighting off the landmark).
     sigma_range_m, sigma_bearing_rad : float
         Measurement noise R = diag(σ_r², σ_b²). ``None`` = from the log's PARAM records
         (``sigma_range``, ``sigma_bearing``), else 0.1 m and 0.0175 rad.
@@ -240,6 +245,7 @@ class SlamSettings(Settings):
     association: Literal["jcbb", "nn", "known"] = "jcbb"
     gate_prob: float = Field(0.99, gt=0, lt=1)
     new_gate_prob: float = Field(0.99999, gt=0, lt=1)
+    outlier_gate_prob: float = Field(1.0, gt=0, le=1)
     sigma_range_m: float | None = Field(None, gt=0)
     sigma_bearing_rad: float | None = Field(None, gt=0)
     sensor_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
@@ -288,6 +294,11 @@ class SlamSettings(Settings):
     def gate_d2(self) -> float:
         """χ²(2) quantile of ``gate_prob``."""
         return chi2_2_quantile(self.gate_prob)
+
+    @property
+    def outlier_gate_d2(self) -> float:
+        """χ²(2) quantile of ``outlier_gate_prob`` (inf at 1: no gate)."""
+        return math.inf if self.outlier_gate_prob >= 1 else chi2_2_quantile(self.outlier_gate_prob)
 
     @property
     def new_gate_d2(self) -> float:

@@ -122,7 +122,13 @@ SLAM_DEFAULTS = {"sigma_range_m": 0.15, "sigma_bearing_rad": 0.035, "fej": True,
 #: form"): median pose NEES ≤ 6 on 7 of the 10 real robots (FEJ 5), 50 of 50 simulated
 #: recordings ≤ 0.5 m (FEJ 49). Not with unknown ids: there FEJ met the simulated
 #: study's target on 88 of 100 seeds, the invariant form on 85.
-SLAM_DEFAULTS_KNOWN = {"fej": False, "invariant": True}
+#: The ids are barcodes the camera reads, and it misreads some: on Datasets 1 and 2
+#: 1–11 sightings per robot lie 1–4 m or 40–170° from the landmark their id names
+#: (d² 490–4,600 to it; the right ones below 30). Fused, one moves the pose by
+#: decimetres and leaves the filter overconfident for minutes, so a sighting beyond
+#: χ²(2)'s 1 − 10⁻⁶ quantile (d² 27.6: what a consistent filter exceeds once in a
+#: million) is not fused (``outlier_gate_prob``; docs/real-data.md, "Misread ids").
+SLAM_DEFAULTS_KNOWN = {"fej": False, "invariant": True, "outlier_gate_prob": 0.999999}
 
 
 def nominal_noise(keys) -> dict:

@@ -76,7 +76,8 @@ class Decision:
         ``"ambiguous"`` (unmatched but inside the second gate: dropped),
         ``"tentative"`` (would start a landmark, held as a tentative track instead;
         see ``tentative_after``),
-        ``"dropped"`` (unknown id in known mode, or closer than ``min_range_m``).
+        ``"dropped"`` (unknown id in known mode, or closer than ``min_range_m``),
+        ``"outlier"`` (known ids: beyond ``outlier_gate_prob``, not fused).
     landmark_id : int or None
         The landmark matched or created.
     d2 : float
@@ -182,6 +183,8 @@ class EkfSlam:
         self._offset = None if not off.any() else off
         self._offset_arr = off.copy()
         self._gate = s.gate_d2
+        self._outlier_d2 = (s.outlier_gate_d2 if s.association == "known"
+                            and s.outlier_gate_prob < 1 else None)
         self._gate2 = s.new_gate_d2
         self._noise = s.odometry_noise.model_dump()
         # range bias b (self-calibration, ``range_bias_std_m``): one more state, kept
@@ -224,7 +227,7 @@ class EkfSlam:
                        "ambiguous": 0, "dropped": 0, "removed": 0, "jcbb_fallback": 0,
                        "updates_skipped": 0, "obs_skipped": 0, "fej_standard": 0,
                        "fej_clipped": 0, "invariant_standard": 0, "tentative": 0,
-                       "duplicates": 0}
+                       "duplicates": 0, "outlier": 0}
         #: (t, message) of every skipped update (see :meth:`_correct`)
         self.skipped: list[tuple[float, str]] = []
         self._tracks = (TentativeTracks(s.tentative_after, s.tentative_window_s, s.gate_d2)
@@ -600,6 +603,8 @@ class EkfSlam:
                 raise InputError("association 'known' needs landmark ids on the observations",
                                  key="slam.association")
             pairs, new = self._associate_known(z, ids, ok, decisions)
+            if pairs and self._outlier_d2 is not None:
+                pairs = self._reject_outliers(z, pairs, decisions)
         else:
             pairs, new = self._associate_auto(z, ok, decisions, assign)
         if pairs:
@@ -663,6 +668,28 @@ class EkfSlam:
             else:
                 pairs.append((i, slot, math.nan))
         return pairs, new
+
+    def _reject_outliers(self, z, pairs, decisions):
+        """Known ids: drop the pairs whose individual d² is beyond ``outlier_gate_prob``'s
+        χ²(2) quantile (decision ``"outlier"``), before anything is fused. An id is not
+        always right (a camera misreads a barcode, and its sighting then lies metres
+        or tens of degrees from its landmark); fused, one such sighting moves the pose
+        by decimetres and leaves the filter overconfident. The quantile is a
+        probability of a consistent filter's innovation, not a distance fitted to a
+        log."""
+        slots = np.fromiter((p[1] for p in pairs), dtype=np.int64, count=len(pairs))
+        zs = z[[p[0] for p in pairs]]
+        zp, S, _, _ = self._predict_obs(slots)
+        d2 = mahal2(S[:, 0, 0], S[:, 0, 1], S[:, 1, 1], zs[:, 0] - zp[:, 0],
+                    wrap_angle(zs[:, 1] - zp[:, 1]))
+        keep = []
+        lids = self._ids
+        for (i, slot, _), d in zip(pairs, d2.tolist()):
+            if d > self._outlier_d2:            # inf too (S not positive definite)
+                decisions[i] = _decision(i, "outlier", int(lids[slot]), d)
+            else:
+                keep.append((i, slot, d))
+        return keep
 
     def _associate_auto(self, z, ok, decisions, forced=None):
         rows = np.flatnonzero(ok)
