@@ -99,3 +99,22 @@ def test_known_ids_take_the_invariant_form_and_a_users_form_wins(tmp_path):
                                            "slam.fej": True}).slam) == (True, False)
     with pytest.raises(Exception, match="fej"):
         dataset_settings(ds, {"fej": True, "invariant": True})
+
+
+def test_dataset_line_names_the_refused_sightings(tmp_path, capsys):
+    """Known ids on a simulated MRCLAM recording with gross ranges: the loader's gate
+    refuses some, summary.json counts them and the command's line says so."""
+    import json
+
+    import numpy as np
+
+    from slamnav.cli.main import main
+    from slamnav.datasets.mrclam_sim import write_mrclam_like
+
+    write_mrclam_like(tmp_path / "rec", np.random.default_rng(3), duration_s=60.0)
+    out = tmp_path / "o"
+    assert main(["dataset", "mrclam", str(tmp_path / "rec"), "--robot", "1", "--known-ids",
+                 "--out", str(out), "--no-figures", "-q"]) == 0
+    n = json.loads((out / "summary.json").read_text())["counts"]["outlier"]
+    assert n > 0
+    assert f"{n} sighting(s) refused" in capsys.readouterr().out

@@ -90,6 +90,10 @@ def command(name, path, out, robot, known_ids, association, sigma_range, sigma_b
     ts = res.run.summary.get("turn_scale") if res.run.summary else None
     if ts is not None:
         line += f"; turn scale {ts['estimate']:.3f} ± {ts['std']:.3f}"
+    refused = (m.get("filter_counts") or {}).get("outlier", 0)
+    if refused:                                     # known ids: misread, not fused
+        line += (f"; {refused} sighting(s) refused: beyond outlier_gate_prob of the "
+                 "landmark their id names")
     assoc = association_phrase(m.get("association_scores"), "the true ids")
     if assoc:                                       # against the dataset's own ids
         line += "; " + assoc
