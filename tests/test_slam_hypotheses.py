@@ -178,3 +178,41 @@ def test_merging_off_keeps_near_copies():
     off = run_slam(recs, s.model_copy(update={"hypothesis_merge_d2": 0.0}))
     assert off.summary["hypotheses"]["merged"] == 0
     assert on.summary["hypotheses"]["merged"] > 0
+
+
+def test_provisional_landmarks_do_not_tell_estimates_apart():
+    """Two hypotheses that differ only in a landmark still provisional (not confirmed:
+    it has moved nothing under the consider update) hold the same estimate; a
+    confirmed landmark moved by 2σ does tell them apart."""
+    from slamnav.slam.hypotheses import _same_estimate
+    e = _two_scan_filter(confirm_after=2, provisional_update="consider")
+    e.update(2.0, np.array([[o.range, o.bearing] for o in _obs(2.0, (0, 0, 0), [0, 1, 2])]))
+    assert e.confirmed_mask().all()                         # each seen twice
+    g = e.copy()
+    g.update(3.0, np.array([[3.0, 0.2]]), assign=[-1])     # one landmark more
+    assert g._n == e._n + 1 and not g.confirmed_mask()[-1]
+    assert _same_estimate(e, g, 1.0) and _same_estimate(g, e, 1.0)
+    _, _, covs = e.landmarks()
+    g._x[3] += 2.0 * math.sqrt(covs[0, 0, 0])
+    assert not _same_estimate(e, g, 1.0)
+
+
+def test_near_copies_do_not_take_the_places_of_alternatives():
+    """Pruning builds the candidates best first and drops a near-copy of one already
+    kept at once: with room for two, the best and the real alternative (a new
+    landmark) are kept, not the best and its copy (which a merge would then drop,
+    leaving one)."""
+    from slamnav.slam.hypotheses import _Hyp, _Segment, _slot_assignment
+    pre = _two_scan_filter(hypotheses=2)
+    z = np.array([[o.range, o.bearing] for o in _obs(2.0, (0, -1, 0), [1])])
+    cont = pre.copy()
+    slot_of = dict(cont._slot_of)
+    own = _slot_assignment(cont.update(2.0, z), slot_of)
+    assert own[0] >= 0
+    h = _Hyp(cont, 0.0, _Segment(None))
+    bank = HypothesisBank(pre.copy())
+    cands = [(-10.0, 0, 0, h, None), (-9.0, 0, 1, h, list(own)), (-8.0, 0, 2, h, [-1])]
+    bank._prune(cands, {0: pre}, 2.0, z, {})
+    assert [h.score for h in bank.hyps] == [10.0, 8.0]
+    assert bank.hyps[1].ekf._n == cont._n + 1
+    assert bank.stats["merged"] == 1 and bank.stats["kept"] == 1

@@ -237,9 +237,9 @@ class SlamSettings(Settings):
         observation in 100 of an unmapped landmark, uniform over 0–10 m of range and
         all 2π of bearing, log(0.01 / (10 · 2π)) ≈ −8.74.
     hypothesis_merge_d2 : float
-        After each scan, a hypothesis with the same landmarks as a better one and its
-        pose and every landmark within this Mahalanobis d² of the better one's (in
-        that one's marginals) is dropped as a near-copy; 0 = never.
+        A hypothesis with the same confirmed landmarks as a better one and its pose
+        and every one of them within this Mahalanobis d² of the better one's (in that
+        one's marginals) is dropped as a near-copy, as the bank is pruned; 0 = never.
     """
 
     association: Literal["jcbb", "nn", "known"] = "jcbb"

@@ -21,17 +21,24 @@ matched observation (its individual innovation before the update) and
 ``hypothesis_new_log_density`` per observation explained as a new landmark or clutter
 (a prior: one observation in 100 is of a landmark not yet mapped, spread uniformly
 over the sensor's measurement space; see :class:`~slamnav.config.slam.SlamSettings`).
-Children are scored before they are built, the best K of all (ties: parent rank, then
-child order) are kept, and only those are copied and updated.
+Children are scored before they are built; then they are built best first (ties:
+parent rank, then child order), each one that is a near-copy of a better one already
+kept is dropped at once, and this stops when K distinct hypotheses are kept. Only
+those built are copied and updated.
 
-After each scan a hypothesis that holds the same landmarks as a better one, with its
-pose and every landmark within ``hypothesis_merge_d2`` (Mahalanobis d², in the better
-one's marginals), is dropped: the two differ in a decision that no longer matters
-(an observation matched in one and dropped in the other), and without merging such
-near-copies fill the bank and the alternative that matters is pruned (MRCLAM-like
-simulation, seed 13: four hypotheses within 5 cm of each other when a sighting of an
-unmapped tube was matched to a mapped one; its "new landmark" child ranked fifth and
-was pruned). The better score is kept.
+A near-copy holds the same confirmed landmarks as a better one, with its pose and
+every one of them within ``hypothesis_merge_d2`` (Mahalanobis d², in the better one's
+marginals): the two differ in a decision that no longer matters (an observation
+matched in one and dropped in the other, or a landmark still provisional, which under
+the consider update has moved nothing). Without merging, near-copies fill the bank and
+the alternative that matters is pruned (MRCLAM-like simulation, seed 13: four
+hypotheses within 5 cm of each other when a sighting of an unmapped tube was matched
+to a mapped one; its "new landmark" child ranked fifth and was pruned). Merged only
+after the K were chosen, they still took the places (seed 33: at 83.8 s four of the
+eight went to children merged right after, and the right one, tube 4 as a new
+landmark instead of its neighbour 0.7 m away, ranked tenth; the map stayed turned by
+10°, 0.59 m); variants that differ in a provisional landmark alone crowded it out a
+scan later. The better score is kept.
 
 The run's estimate is the best hypothesis at the end,
 with its whole history: pose rows and map snapshots live in a tree of segments shared
@@ -96,23 +103,27 @@ class _Hyp:
 
 
 def _same_estimate(a: EkfSlam, b: EkfSlam, d2_max: float) -> bool:
-    """Do ``a`` and ``b`` hold the same landmarks, with ``b``'s pose and every landmark
-    within Mahalanobis d² ``d2_max`` of ``a``'s (in ``a``'s marginals)? Reads the
+    """Do ``a`` and ``b`` hold the same confirmed landmarks, with ``b``'s pose and every
+    one of them within Mahalanobis d² ``d2_max`` of ``a``'s (in ``a``'s marginals)?
+    Provisional landmarks do not count (without ``confirm_after`` every landmark is
+    confirmed). Reads the
     pose block and the landmarks' own blocks only, which a deferred predict leaves
     exact (no flush needed)."""
-    n = a._n
-    if b._n != n or not np.array_equal(a._ids[:n], b._ids[:n]):
+    sa = np.flatnonzero(a.confirmed_mask())
+    sb = np.flatnonzero(b.confirmed_mask())
+    if sa.size != sb.size or not np.array_equal(a._ids[sa], b._ids[sb]):
         return False
-    dx = b._x[:3 + 2 * n] - a._x[:3 + 2 * n]
-    dx[2] = wrap_angle(dx[2])
+    dp = b._x[:3] - a._x[:3]
+    dp[2] = wrap_angle(dp[2])
     P = a._P
-    if dx[:3] @ np.linalg.solve(P[:3, :3], dx[:3]) > d2_max:
+    if dp @ np.linalg.solve(P[:3, :3], dp) > d2_max:
         return False
-    if n == 0:
+    if sa.size == 0:
         return True
-    i = 3 + 2 * np.arange(n)
+    i, j = 3 + 2 * sa, 3 + 2 * sb
     # 2×2 marginals in closed form (P holds its upper triangle: see ekf's notes)
-    d2 = mahal2(P[i, i], P[i, i + 1], P[i + 1, i + 1], dx[3::2], dx[4::2])
+    d2 = mahal2(P[i, i], P[i, i + 1], P[i + 1, i + 1], b._x[j] - a._x[i],
+                b._x[j + 1] - a._x[i + 1])
     return bool(np.all(d2 <= d2_max))
 
 
@@ -298,10 +309,10 @@ class HypothesisBank:
                 if self.keep_scans:
                     c[3].seg.scans.append(own[rank])
             self.hyps.sort(key=lambda h: -h.score)      # stable: rank breaks ties
+            if self.merge_d2 > 0 and len(self.hyps) > 1:
+                self._merge()
         else:
-            self._prune(cands, pres, t, z, own)
-        if self.merge_d2 > 0 and len(self.hyps) > 1:
-            self._merge()
+            self._prune(cands, pres, t, z, own)     # merges as it builds
         self.stats["best_changes"] += self.hyps[0].ekf is not prev_best
 
     def _merge(self) -> None:
@@ -314,30 +325,38 @@ class HypothesisBank:
         self.hyps = kept
 
     def _prune(self, cands, pres, t, z, own):
-        """Keep the best K candidates; copy and update only the alternatives kept."""
+        """Keep the best K distinct candidates; copy and update only those built.
+
+        Candidates are built best first, and one that is a near-copy of a better one
+        already kept is dropped at once (see :meth:`_merge`), so near-copies do not
+        take the places of the alternatives that differ: measured on a simulated
+        MRCLAM recording (seed 33), four of the eight places went to children that
+        the merge then dropped, and the right alternative, tenth, was gone."""
         cands.sort(key=lambda c: (c[0], c[1], c[2]))
-        keep = cands[:self.k]
-        n_alt = {}
-        for c in keep:
-            if c[4] is not None:
-                n_alt[c[1]] = n_alt.get(c[1], 0) + 1
-        out = []
-        for neg, rank, _, h, f in keep:
+        has_alt = {c[1] for c in cands if c[4] is not None}
+        out: list = []
+        for neg, rank, _, h, f in cands:
+            if len(out) == self.k:
+                break
             if f is None:
-                seg = h.seg if rank not in n_alt else _Segment(h.seg)
-                if self.keep_scans:
-                    seg.scans.append(own[rank])
-                out.append(_Hyp(h.ekf, -neg, seg))
+                e = h.ekf
+                seg = h.seg if rank not in has_alt else _Segment(h.seg)
+                scan = own.get(rank) if self.keep_scans else None
+            else:
+                e = pres[rank].copy()
+                dec = e.update(t, z, assign=f)
+                seg = _Segment(h.seg)
+                scan = ((decision_ids(dec, len(z)), e.pose_view.copy())
+                        if self.keep_scans else None)
+            if self.merge_d2 > 0 and any(_same_estimate(g.ekf, e, self.merge_d2)
+                                         for g in out):
+                self.stats["merged"] += 1
                 continue
-            n_alt[rank] -= 1
-            pre = pres[rank]
-            child = pre if n_alt[rank] == 0 else pre.copy()
-            dec = child.update(t, z, assign=f)
-            self.stats["kept"] += 1
-            seg = _Segment(h.seg)
+            if f is not None:
+                self.stats["kept"] += 1
             if self.keep_scans:
-                seg.scans.append((decision_ids(dec, len(z)), child.pose_view.copy()))
-            out.append(_Hyp(child, -neg, seg))
+                seg.scans.append(scan)
+            out.append(_Hyp(e, -neg, seg))
         self.hyps = out
 
 
