@@ -200,7 +200,7 @@ def test_mrclam_misread_ids_are_gated_and_only_they():
     0.12 m, pose NEES median 9.99 → 1.84)."""
     from slamnav.datasets.validation import nees_summary, pose_nees
     from slamnav.geometry import wrap_angle
-    from slamnav.metrics.scores import truth_at
+    from slamnav.metrics import ate_rmse
     from slamnav.slam.ekf import EkfSlam
     from slamnav.slam.run import PredictStep, ScanStep, iter_steps
 
@@ -233,8 +233,7 @@ def test_mrclam_misread_ids_are_gated_and_only_they():
     t = np.array([r[0] for r in rows])
     P = np.array([r[1] for r in rows])
     C = np.array([r[2] for r in rows])
-    ok, ref = truth_at(tt, X, t)
-    ate = float(np.sqrt(np.mean(np.sum((P[ok, :2] - ref[:, :2]) ** 2, axis=1))))
+    ate = ate_rmse(t, P, tt, X)
     nees = nees_summary(pose_nees(t, P, C, ds.truth))["median"]
     assert ate < 0.2 and nees <= 6, (ate, nees)
 

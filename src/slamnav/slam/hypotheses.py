@@ -333,17 +333,18 @@ class HypothesisBank:
         MRCLAM recording (seed 33), four of the eight places went to children that
         the merge then dropped, and the right alternative, tenth, was gone."""
         cands.sort(key=lambda c: (c[0], c[1], c[2]))
-        has_alt = {c[1] for c in cands if c[4] is not None}
+        last = {c[1]: q for q, c in enumerate(cands) if c[4] is not None}
         out: list = []
-        for neg, rank, _, h, f in cands:
+        for q, (neg, rank, _, h, f) in enumerate(cands):
             if len(out) == self.k:
                 break
             if f is None:
                 e = h.ekf
-                seg = h.seg if rank not in has_alt else _Segment(h.seg)
+                seg = h.seg if rank not in last else _Segment(h.seg)
                 scan = own.get(rank) if self.keep_scans else None
             else:
-                e = pres[rank].copy()
+                # the parent's last child may take its pre-update filter itself
+                e = pres[rank] if q == last[rank] else pres[rank].copy()
                 dec = e.update(t, z, assign=f)
                 seg = _Segment(h.seg)
                 scan = ((decision_ids(dec, len(z)), e.pose_view.copy())
