@@ -202,7 +202,15 @@ class SlamSettings(Settings):
         Prior σ (m) of a constant range bias b estimated as a state with the pose and
         the map (self-calibration: every range is read as distance + b, prior mean 0;
         :mod:`slamnav.slam.kernels.range_bias`). 0 = no such state (the default);
-        the estimate is in ``summary.json`` (``range_bias``). EKF only.
+        the estimate is in ``summary.json`` (``range_bias``).
+    range_scale_std : float
+        Prior σ of a range-scale error s estimated as a state (every range is read as
+        (1 + s)·distance, + b with the bias; prior mean 0): a range from an object's
+        apparent size, f·H/h, is off by a factor when the focal length or the object's
+        size is. The odometry sets the map's scale, so s is observable when it is
+        trusted (with ``speed_scale_std`` only their product is). 0 = no such state
+        (the default); the estimate is in ``summary.json`` (``range_scale``). EKF only
+        (the smoothing back-ends refuse it).
     turn_scale_std : float
         Prior σ of a turn-scale error e estimated as a state (self-calibration of the
         odometry's turn rate: every increment's dθ is taken as (1 + e)·dθ, prior mean
@@ -214,6 +222,14 @@ class SlamSettings(Settings):
     turn_scale_split : bool
         Two turn-scale states, one for left turns (dθ > 0) and one for right turns
         (a drive whose wheels or motors differ).
+    speed_scale_std : float
+        Prior σ of a speed-scale error v estimated as a state (every increment's (dx,
+        dy) is taken as (1 + v)·(dx, dy), prior mean 0): odometry from commanded
+        velocities or a wheel radius that is off. With ``range_scale_std`` only the
+        ratio of the two scales is observable (nothing else measures length); their
+        priors share it out. 0 = no such state (the default); the estimate is in
+        ``summary.json`` (``speed_scale``). EKF only (the smoothing back-ends refuse
+        it).
     initial_capacity : int
         Landmarks the covariance buffer holds before it grows (doubling).
     backend : {"ekf", "isam2", "batch"}
@@ -266,9 +282,11 @@ class SlamSettings(Settings):
     initial_pose_std: tuple[float, float, float] = (0.0, 0.0, 0.0)
     min_range_m: float = Field(1e-3, ge=0)
     range_bias_std_m: float = Field(0.0, ge=0, le=10)
+    range_scale_std: float = Field(0.0, ge=0, le=0.5)
     turn_scale_std: float = Field(0.0, ge=0, le=1)
     turn_scale_walk: float = Field(0.0, ge=0, le=1)
     turn_scale_split: bool = False
+    speed_scale_std: float = Field(0.0, ge=0, le=0.5)
     initial_capacity: int = Field(64, ge=1)
     backend: Literal["ekf", "isam2", "batch"] = "ekf"
     smoother: SmootherSettings = SmootherSettings()

@@ -150,6 +150,11 @@ def run_dataset(ds: Dataset, settings: SlamSettings, *, progress=None,
     if ts is not None:      # the turn scale estimated as a state (turn_scale_std)
         metrics["turn_scale"] = float(ts["estimate"])
         metrics["turn_scale_std"] = float(ts["std"])
+    for key in ("range_scale", "speed_scale"):      # range_scale_std, speed_scale_std
+        est = run.summary.get(key) if run.summary else None
+        if est is not None:
+            metrics[key] = float(est["estimate"])
+            metrics[key + "_std"] = float(est["std"])
     return DatasetRun(ds, settings, run, metrics, dr_t, dr_p)
 
 

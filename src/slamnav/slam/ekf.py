@@ -20,10 +20,12 @@ kept in buffers with spare capacity that double when full.
 * FEJ option (``fej``): Jacobians at each landmark's first estimate and from the
   predicted previous position (Huang, Mourikis & Roumeliotis 2008), so the global
   heading stays unobservable; the same kernels, given a linearisation-point array.
-* range bias option (``range_bias_std_m``): a constant range offset b as one more
-  state, kept last (index 3 + 2n); :mod:`.kernels.range_bias` adds its terms around
+* range calibration options (``range_bias_std_m``, ``range_scale_std``): a constant
+  range offset b and a scale error s (range = (1 + s)·distance + b), one state each,
+  kept last (from index 3 + 2n); :mod:`.kernels.range_bias` adds their terms around
   the kernels. The public views (``state``, ``cov``, ``belief()``) stay the pose and
-  the map; :attr:`EkfSlam.range_bias` is (b, σ_b).
+  the map; :attr:`EkfSlam.range_bias` is (b, σ_b), :attr:`EkfSlam.range_scale`
+  (1 + s, σ_s).
 * turn-scale option (``turn_scale_std``): the odometry's dθ read as (1 + e)·dθ, with
   e a state (a random walk with ``turn_scale_walk``) kept after the bias, at the
   very end. The measurements do not see e, so every update kernel runs unchanged;
@@ -187,12 +189,18 @@ class EkfSlam:
                             and s.outlier_gate_prob < 1 else None)
         self._gate2 = s.new_gate_d2
         self._noise = s.odometry_noise.model_dump()
-        # range bias b (self-calibration, ``range_bias_std_m``): one more state, kept
-        # last (index 3 + 2n), so the landmark layout and the kernels stay as they are
-        self._nb = 1 if s.range_bias_std_m > 0 else 0
+        # range bias b and scale error s (self-calibration, ``range_bias_std_m``,
+        # ``range_scale_std``): one state each, kept last (from index 3 + 2n: b, then
+        # s), so the landmark layout and the kernels stay as they are
+        self._hb, self._hs = s.range_bias_std_m > 0, s.range_scale_std > 0
+        self._nb = int(self._hb) + int(self._hs)
         # turn-scale error e (``turn_scale_std``): after the bias, the very last state
         # (two with ``turn_scale_split``: left turns, then right turns)
-        self._ns = (2 if s.turn_scale_split else 1) if s.turn_scale_std > 0 else 0
+        self._nturn = (2 if s.turn_scale_split else 1) if s.turn_scale_std > 0 else 0
+        # speed-scale error v (``speed_scale_std``): after the turn scale(s), the
+        # increment's (dx, dy) read as (1 + v)·(dx, dy); the same deferred machinery
+        self._nv = 1 if s.speed_scale_std > 0 else 0
+        self._ns = self._nturn + self._nv
         self._walk2 = s.turn_scale_walk ** 2
         self._t_walk: float | None = None   # last prediction's stamp (the walk's clock)
         self._nt = self._nb + self._ns
@@ -206,10 +214,13 @@ class EkfSlam:
         self._x[:3] = s.initial_pose
         self._x[2] = wrap_angle(self._x[2])
         self._P[:3, :3] = np.diag(np.square(s.initial_pose_std))
-        if self._nb:
+        if self._hb:
             self._P[3, 3] = s.range_bias_std_m ** 2
+        if self._hs:
+            self._P[3 + self._hb, 3 + self._hb] = s.range_scale_std ** 2
         for k in range(self._ns):
-            self._P[3 + self._nb + k, 3 + self._nb + k] = s.turn_scale_std ** 2
+            sd = s.turn_scale_std if k < self._nturn else s.speed_scale_std
+            self._P[3 + self._nb + k, 3 + self._nb + k] = sd ** 2
         self._n = 0
         self._ids = np.zeros(s.initial_capacity, dtype=np.int64)
         self._seen = np.zeros(s.initial_capacity, dtype=np.int64)   # sightings
@@ -294,8 +305,14 @@ class EkfSlam:
 
     @property
     def _jb(self) -> int:
-        """Index of the range bias (valid with ``range_bias_std_m`` > 0)."""
+        """Index of the first range-calibration state (the bias with
+        ``range_bias_std_m`` > 0, else the scale)."""
         return 3 + 2 * self._n
+
+    @property
+    def _cal(self) -> tuple[int, bool, bool]:
+        """(index, has bias, has scale) of the range calibration (kernels.range_bias)."""
+        return 3 + 2 * self._n, self._hb, self._hs
 
     @property
     def _je(self) -> int:
@@ -309,7 +326,7 @@ class EkfSlam:
         je = self._je
         return [(1.0 + float(self._x[je + k]),
                  math.sqrt(max(float(self._P[je + k, je + k]), 0.0)))
-                for k in range(self._ns)]
+                for k in range(self._nturn)]
 
     @property
     def turn_scale(self) -> tuple[float, float] | None:
@@ -319,7 +336,18 @@ class EkfSlam:
         Every odometry increment's dθ is taken as (1 + e)·dθ (``turn_scale_std`` > 0:
         e is a state, estimated from the sightings; a random walk with
         ``turn_scale_walk``)."""
-        return self.turn_scales[0] if self._ns else None
+        return self.turn_scales[0] if self._nturn else None
+
+    @property
+    def speed_scale(self) -> tuple[float, float] | None:
+        """The speed-scale estimate (1 + v, σ_v), or None without that state.
+
+        Every odometry increment's (dx, dy) is taken as (1 + v)·(dx, dy)
+        (``speed_scale_std`` > 0)."""
+        if not self._nv:
+            return None
+        jv = self._je + self._nturn
+        return 1.0 + float(self._x[jv]), math.sqrt(max(float(self._P[jv, jv]), 0.0))
 
     @property
     def range_bias(self) -> tuple[float, float] | None:
@@ -327,10 +355,22 @@ class EkfSlam:
 
         Every range is read as distance + b (``range_bias_std_m`` > 0: b is a state,
         estimated with the map and the pose from the sightings alone)."""
-        if not self._nb:
+        if not self._hb:
             return None
         jb = self._jb
         return float(self._x[jb]), math.sqrt(max(float(self._P[jb, jb]), 0.0))
+
+    @property
+    def range_scale(self) -> tuple[float, float] | None:
+        """The range-scale estimate (1 + s, σ_s), or None without that state.
+
+        Every range is read as (1 + s)·distance (+ b with the bias state;
+        ``range_scale_std`` > 0: s is a state, estimated from the sightings and the
+        odometry, which sets the map's scale)."""
+        if not self._hs:
+            return None
+        js = self._jb + int(self._hb)
+        return 1.0 + float(self._x[js]), math.sqrt(max(float(self._P[js, js]), 0.0))
 
     @property
     def pose(self) -> np.ndarray:
@@ -417,16 +457,27 @@ class EkfSlam:
         Pd = odom.cov if odom.cov is not None else odometry_cov(d, **self._noise)
         x = self._x
         dth = float(d[2])
+        ddx, ddy = float(d[0]), float(d[1])
         if self._ns:
-            # the turn scale of this increment (split: left or right): ∂θ'/∂e_k = dθ
-            k = 1 if self._ns == 2 and dth < 0.0 else 0
+            # the scales active in this increment: (state, ∂x'/∂state), in world frame
             je = self._je
-            jk = je + k
-            dth *= 1.0 + float(x[jk])
+            act = []
+            if self._nturn:
+                # the turn scale (split: left or right): ∂θ'/∂e_k = dθ
+                k = 1 if self._nturn == 2 and dth < 0.0 else 0
+                act.append((je + k, (0.0, 0.0, dth)))
+                dth *= 1.0 + float(x[je + k])
+            if self._nv:
+                # the speed scale: ∂(x', y')/∂v = rot(φ)·(dx, dy), φ the previous heading
+                jv = je + self._nturn
+                cp, sp_ = math.cos(float(x[2])), math.sin(float(x[2]))
+                act.append((jv, (cp * ddx - sp_ * ddy, sp_ * ddx + cp * ddy, 0.0)))
+                ddx *= 1.0 + float(x[jv])
+                ddy *= 1.0 + float(x[jv])
         # the shared motion model g = x_r ⊕ x_δ with its Jacobians (thesis §2.3), on
         # floats: G = I + u e₃ᵀ with u = (ua, ub, 0), G_δ = rot(φ) with (c, s)
         x0, x1, x2, ua, ub, c, s = odometry_step(float(x[0]), float(x[1]), float(x[2]),
-                                                 float(d[0]), float(d[1]), dth)
+                                                 ddx, ddy, dth)
         if self._xl is not None:
             # FEJ: the Jacobian takes the displacement from the PREDICTED previous
             # position, p(k+1|k) - p(k|k-1): the updates' correction c is added back.
@@ -469,36 +520,46 @@ class EkfSlam:
         r01 = c * s * (q00 - q11) + (c * c - s * s) * q01
         r02 = c * q02 - s * q12
         r12 = s * q02 + c * q12
+        add = None
         if self._ns:
-            # with e_k: P_r += G P_rk hᵀ + h (G P_rk)ᵀ + h hᵀ P_kk, h = (0, 0, dθ);
-            # P_rj ← G P_rj + h P_kj for every scale j (kept exact in the upper triangle:
-            # _flush leaves those columns alone)
-            g = float(d[2])
+            # with the active scales k (h_k = ∂x'/∂k): P_r += Σ_k (G P_rk h_kᵀ + h_k (G
+            # P_rk)ᵀ) + Σ_kl h_k h_lᵀ P_kl; P_rj ← G P_rj + Σ_k h_k P_kj for every scale
+            # j (kept exact in the upper triangle: _flush leaves those columns alone)
             P = self._P
             # from the previous prediction (none before the first: a log's clock may
             # start anywhere, e.g. at a Unix time)
             dt = 0.0 if self._t_walk is None else float(odom.t) - self._t_walk
             self._t_walk = float(odom.t)
-            for j in range(je, je + self._ns):
-                pkj = float(P[min(jk, j), max(jk, j)])
-                q0 = float(P[0, j]) + ua * float(P[2, j])
-                q1 = float(P[1, j]) + ub * float(P[2, j])
-                q2 = float(P[2, j])
-                if j == jk:
-                    n02 += g * q0
-                    n12 += g * q1
-                    p22 += 2.0 * g * q2 + g * g * pkj
-                P[:3, j] = (q0, q1, q2 + g * pkj)
-                if dt > 0.0:
+            ns = self._ns
+            Q = np.empty((3, ns))           # G P_rj
+            Q[0] = P[0, je:je + ns] + ua * P[2, je:je + ns]
+            Q[1] = P[1, je:je + ns] + ub * P[2, je:je + ns]
+            Q[2] = P[2, je:je + ns]
+            Pss = P[je:je + ns, je:je + ns]
+            Pss = np.triu(Pss) + np.triu(Pss, 1).T
+            Hk = np.zeros((3, ns))          # h_k in the active columns
+            for jk, hv in act:
+                Hk[:, jk - je] = hv
+            A = Q @ Hk.T
+            add = A + A.T + Hk @ Pss @ Hk.T
+            P[:3, je:je + ns] = Q + Hk @ Pss
+            if dt > 0.0:
+                for j in range(je, je + self._nturn):   # the walk: turn scales only
                     P[j, j] += self._walk2 * dt
-            # the landmark columns' share, deferred: h_j ← G h_j (+ (0, 0, dθ) for k)
+            # the landmark columns' share, deferred: h_j ← G h_j (+ h_k if active)
             h = self._h
-            for i in range(0, 3 * self._ns, 3):
+            for i in range(0, 3 * ns, 3):
                 h[i] += ua * h[i + 2]
                 h[i + 1] += ub * h[i + 2]
-            h[3 * k + 2] += g
+            for jk, hv in act:
+                i = 3 * (jk - je)
+                h[i] += hv[0]
+                h[i + 1] += hv[1]
+                h[i + 2] += hv[2]
         Pr[:] = ((n00 + r00, n01 + r01, n02 + r02), (n01 + r01, n11 + r11, n12 + r12),
                  (n02 + r02, n12 + r12, p22 + q22))
+        if add is not None:
+            Pr += add
         if self._n or self._nt:
             self._ab[0] += ua
             self._ab[1] += ub
@@ -638,8 +699,8 @@ class EkfSlam:
         out = []
         for i, _ in new:
             zi = z[i]
-            if self._nb:        # the track sees distances: the bias taken out
-                zi = np.array([zi[0] - self._x[self._jb], zi[1]])
+            if self._nb:        # the track sees distances: the calibration taken out
+                zi = np.array([float(_rb.distance_of(self._x, self._cal, zi[0])), zi[1]])
             if self._tracks.offer(self.t, self._x[:3], self._P[:3, :3], zi, self.R,
                                   self._offset_arr):
                 out.append((i, self._take_id()))
@@ -814,7 +875,8 @@ class EkfSlam:
             return np.full(zz.shape[0], -1)
         # joint covariance of the predicted measurements of the candidates: C = H P Hᵀ
         if self._nb:
-            C = _rb.joint_cov_rb(self._P, cand, Hx[cand], Hm[cand], self._jb)
+            C = _rb.joint_cov_rb(self._P, cand, Hx[cand], Hm[cand], self._cal,
+                                 _rb.cal_coeffs(self._x, self._cal, zp[cand, 0]))
         else:
             C = self._kb.joint_cov(self._P, cand, np.ascontiguousarray(Hx[cand]),
                                    np.ascontiguousarray(Hm[cand]))
@@ -847,7 +909,7 @@ class EkfSlam:
         idx = np.arange(self._n) if idx is None else np.asarray(idx, dtype=np.int64)
         if self._nb:
             return _rb.predict_obs_rb(self._kb, self._x, self._P, idx, self.R,
-                                      self._sensor_params(), self._xl, self._jb)
+                                      self._sensor_params(), self._xl, self._cal)
         return self._kb.predict_obs(self._x, self._P, idx, self.R, self._sensor_params(),
                                     self._xl)
 
@@ -855,7 +917,7 @@ class EkfSlam:
         """Predicted z, S, H_x, H_m of every landmark and the (k, n) d² of ``zz``."""
         if self._nb:
             return _rb.gate_all_rb(self._kb, self._x, self._P, self._n, self.R,
-                                   self._sensor_params(), zz, self._xl, self._jb)
+                                   self._sensor_params(), zz, self._xl, self._cal)
         return self._kb.gate_all(self._x, self._P, self._n, self.R, self._offset_arr,
                                  zz, self._xl)
 
@@ -907,7 +969,7 @@ class EkfSlam:
                     elif self._nb:
                         d2[a:b] = _rb.fused_update_rb(
                             self._kb, self._x, self._P, self._N, sl, zg, self.R,
-                            self._sensor_params(), self._xl, self._jb)
+                            self._sensor_params(), self._xl, self._cal)
                         self._lower_ok = False
                     else:
                         d2[a:b] = self._kb.fused_update_upper(
@@ -945,7 +1007,8 @@ class EkfSlam:
         j = 3 + 2 * slot
         # P Hᵀ (N, 2) and S from the upper triangle, as the full update reads them
         if self._nb:
-            PHt, S = _rb.correct_prep_rb(P, N, sl, Hx, Hm, self.R, self._jb)
+            PHt, S = _rb.correct_prep_rb(P, N, sl, Hx, Hm, self.R, self._cal,
+                                         _rb.cal_coeffs(x, self._cal, zp[:, 0]))
         else:
             PHt, S = self._kb.correct_prep_upper(P, N, sl, np.ascontiguousarray(Hx),
                                                  np.ascontiguousarray(Hm), self.R)
@@ -1049,7 +1112,8 @@ class EkfSlam:
         nu = (zs - zp).ravel()
         nu[1::2] = wrap_angle(nu[1::2])
         if self._nb:
-            PHt, S = _rb.correct_prep_rb(P, N, slots, Hx, Hm, self.R, self._jb, upper=False)
+            PHt, S = _rb.correct_prep_rb(P, N, slots, Hx, Hm, self.R, self._cal,
+                                         _rb.cal_coeffs(x, self._cal, zp[:, 0]), upper=False)
             PHt = np.ascontiguousarray(PHt)
         else:
             PHt, S = self._kb.correct_prep(P, N, slots, np.ascontiguousarray(Hx),
@@ -1097,13 +1161,20 @@ class EkfSlam:
             # b too (G_b below)
             B = P[N:N + nt, N:N + nt].copy()
             B = np.triu(B) + np.triu(B, 1).T
-            x[N + 2:N + 2 + nt] = x[N:N + nt]
-            P[:N, N + 2:N + 2 + nt] = P[:N, N:N + nt]
-            P[N + 2:N + 2 + nt, :N] = P[:N, N:N + nt].T
+            x[N + 2:N + 2 + nt] = x[N:N + nt].copy()
+            # a copy first: with more than two such states the old and new columns
+            # overlap, and the second line would read columns the first had moved
+            C = P[:N, N:N + nt].copy()
+            P[:N, N + 2:N + 2 + nt] = C
+            P[N + 2:N + 2 + nt, :N] = C.T
             P[N + 2:N + 2 + nt, N + 2:N + 2 + nt] = B
         jb, je = N + 2, N + 2 + self._nb
-        if self._nb:
-            r -= float(x[jb])
+        k = 1.0
+        if self._nb:        # the distance, the range calibration taken out
+            cal = (jb, self._hb, self._hs)
+            if self._hs:
+                k = 1.0 + float(x[jb + int(self._hb)])
+            r = float(_rb.distance_of(x, cal, r))
         c, s = math.cos(x[2]), math.sin(x[2])
         if self._offset is None:
             sx, sy, sth, dsx, dsy = x[0], x[1], x[2], 0.0, 0.0
@@ -1114,7 +1185,7 @@ class EkfSlam:
         a = b + sth
         ca, sa = math.cos(a), math.sin(a)
         Gx = np.array([[1.0, 0.0, dsx - r * sa], [0.0, 1.0, dsy + r * ca]])
-        Gz = np.array([[ca, -r * sa], [sa, r * ca]])
+        Gz = np.array([[ca / k, -r * sa], [sa / k, r * ca]])
         x[N] = sx + r * ca
         x[N + 1] = sy + r * sa
         if self._xl is not None:
@@ -1122,19 +1193,23 @@ class EkfSlam:
         cross = Gx @ P[:3, :N]                                   # (2, N)
         Pll = Gx @ P[:3, :3] @ Gx.T + Gz @ self.R @ Gz.T
         if self._nb:
-            Gb = np.array([-ca, -sa])                            # ∂m/∂b
-            pb = P[:N, jb]
-            cross += np.outer(Gb, pb)
-            prb = P[:3, jb]
-            cb = Gx @ prb + Gb * P[jb, jb]                       # Cov(m, b)
-            t = np.outer(Gx @ prb, Gb)
-            Pll += t + t.T + np.outer(Gb, Gb) * P[jb, jb]
-            P[N:N + 2, jb] = cb
-            P[jb, N:N + 2] = cb
+            # ∂m/∂b = −u/k, ∂m/∂s = −u·r/k (u the sighting's direction, r the distance)
+            u = np.array([ca, sa])
+            Gc = np.column_stack(([-u / k] if self._hb else []) +
+                                 ([-u * r / k] if self._hs else []))
+            cc = jb + np.arange(self._nb)
+            pc = P[cc, :N]                                       # (nc, N)
+            cross += Gc @ pc
+            Pcc = P[np.ix_(cc, cc)]
+            t = Gx @ P[:3][:, cc] @ Gc.T
+            Pll += t + t.T + Gc @ Pcc @ Gc.T
+            cm = Gx @ P[:3][:, cc] + Gc @ Pcc                    # Cov(m, calibration)
+            P[N:N + 2, cc] = cm
+            P[cc, N:N + 2] = cm.T
         for j in range(je, je + self._ns):
             ce = Gx @ P[:3, j]                                   # Cov(m, e)
             if self._nb:
-                ce = ce + Gb * P[jb, j]
+                ce = ce + Gc @ P[cc, j]
             P[N:N + 2, j] = ce
             P[j, N:N + 2] = ce
         P[N:N + 2, :N] = cross

@@ -587,6 +587,10 @@ def run_smoother(records, settings: SlamSettings | None = None, progress=None,
     s, used = resolve_settings(records, settings)
     if s.backend == "ekf":
         raise ConfigError("run_smoother needs backend 'isam2' or 'batch'", key="slam.backend")
+    for key in ("range_scale_std", "speed_scale_std"):
+        if getattr(s, key) > 0:     # no such variable in the graph: refused, not ignored
+            raise ConfigError(f"{key} is a state of the EKF only; the smoothing back-ends "
+                              "have no such variable (set it to 0)", key=f"slam.{key}")
     g = require_gtsam()
     _check_known(records, s)
     sm = s.smoother
