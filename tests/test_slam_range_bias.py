@@ -9,7 +9,7 @@ import pytest
 from scipy import stats
 
 from kernel_refs import NB
-from slam_refs import observe
+from slam_refs import check_update_against_dense, observe
 from slamnav.config.slam import SlamSettings
 from slamnav.geometry import wrap_angle
 from slamnav.geometry.numdiff import numerical_jacobian
@@ -71,30 +71,8 @@ def test_predict_and_update_equal_dense_ekf_algebra():
     rng = np.random.default_rng(3)
     e = _filter(rng)
     slots = np.array([1, 4, 8])
-    N = e._N
-    P = e._P[:N, :N].copy()
     zp, H = _dense_h(e, slots)
-    R = np.kron(np.eye(3), e.R)
-    S = H @ P @ H.T + R
-    zp2, S2, _, _ = e._predict_obs(slots)
-    assert np.allclose(zp2, zp, atol=1e-12)
-    for q in range(3):
-        assert np.allclose(S2[q], S[2 * q:2 * q + 2, 2 * q:2 * q + 2], atol=1e-12)
-    z = zp + rng.normal(0, [0.1, 0.02], zp.shape)
-    nu = (z - zp).ravel()
-    nu[1::2] = wrap_angle(nu[1::2])
-    Kg = P @ H.T @ np.linalg.inv(S)
-    x_ref = e._x[:N] + Kg @ nu
-    P_ref = P - Kg @ S @ Kg.T
-    # poison the lower triangle: the kernel reads the upper one only
-    il = np.tril_indices(N, -1)
-    keep = (il[0] < 3) & (il[1] < 3)
-    e._P[il[0][~keep], il[1][~keep]] = 1e6
-    e._lower_ok = False
-    e._correct(z, [(q, int(s), 0.0) for q, s in enumerate(slots)])
-    e._mirror()
-    assert np.allclose(e._x[:N], x_ref, atol=1e-12)
-    assert np.allclose(e._P[:N, :N], P_ref, atol=1e-12)
+    check_update_against_dense(e, slots, zp, H, rng)
 
 
 @needs_nb

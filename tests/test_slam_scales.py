@@ -9,9 +9,8 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from slam_refs import correlated_filter, observe
+from slam_refs import check_update_against_dense, circling_drive, correlated_filter, observe
 from slamnav.config.slam import SlamSettings
-from slamnav.geometry import wrap_angle
 from slamnav.geometry.numdiff import numerical_jacobian
 from slamnav.models.motion import odometry_step
 from slamnav.slam import EkfSlam
@@ -120,23 +119,8 @@ def test_predict_and_update_equal_dense_ekf_algebra(kw):
                           speed_scale_std=0.05, **kw)
     e._x[e._jb + 1] = 0.04                      # a scale away from 1
     slots = np.array([1, 4, 8])
-    N = e._N
-    P = e._P[:N, :N].copy()
     zp, H = _dense_h(e, slots)
-    S = H @ P @ H.T + np.kron(np.eye(3), e.R)
-    zp2, S2, _, _ = e._predict_obs(slots)
-    assert np.allclose(zp2, zp, atol=1e-12)
-    for q in range(3):
-        assert np.allclose(S2[q], S[2 * q:2 * q + 2, 2 * q:2 * q + 2], atol=1e-12)
-    z = zp + rng.normal(0, [0.1, 0.02], zp.shape)
-    nu = (z - zp).ravel()
-    nu[1::2] = wrap_angle(nu[1::2])
-    K = P @ H.T @ np.linalg.inv(S)
-    x_ref, P_ref = e._x[:N] + K @ nu, P - K @ S @ K.T
-    e._correct(z, [(q, int(s), 0.0) for q, s in enumerate(slots)])
-    e._mirror()
-    assert np.allclose(e._x[:N], x_ref, atol=1e-11)
-    assert np.allclose(e._P[:N, :N], P_ref, atol=1e-11)
+    check_update_against_dense(e, slots, zp, H, rng)
 
 
 def test_augment_is_the_jacobian_propagation_of_the_distance():
@@ -175,29 +159,17 @@ def _drive(seed, range_k=1.05, speed_k=1.0, steps=450, **kw):
     it drives speed_k × the logged (dx, dy)."""
     rng = np.random.default_rng(seed)
     L = rng.uniform(-8, 8, (25, 2))
-    s = SlamSettings(association="known", sigma_range_m=0.1, sigma_bearing_rad=0.02,
-                     kernels="numpy", **kw)
-    e = EkfSlam(s)
-    x = np.zeros(3)
-    Q = np.diag([1e-4, 2.5e-5, 1e-4])
-    for k in range(steps):
-        d = np.array([0.1, 0.0, 0.04 * math.sin(k / 40.0) + 0.03])
-        w = rng.multivariate_normal(np.zeros(3), Q)
-        x = _g(x, d + w, 0.0, speed_k - 1.0)
-        e.predict(Odom(k * 0.1, d, Q))
-        if k % 3:
-            continue
-        dx = L - x[:2]
-        vis = np.flatnonzero((np.hypot(dx[:, 0], dx[:, 1]) < 6) & (np.abs(wrap_angle(
-            np.arctan2(dx[:, 1], dx[:, 0]) - x[2])) < 0.6))
+    e = EkfSlam(SlamSettings(association="known", sigma_range_m=0.1,
+                             sigma_bearing_rad=0.02, kernels="numpy", **kw))
+
+    def sight(rng, L, x, vis):      # z = k·d + noise
         zz = observe(rng, L, x, vis)
-        if vis.size:    # scale the noise-free distance: z = k·d + noise
-            zz[:, 0] = np.hypot(dx[vis, 0], dx[vis, 1]) * range_k + (
-                zz[:, 0] - np.hypot(dx[vis, 0], dx[vis, 1]))
-        e.update(k * 0.1, zz, ids=vis.tolist())
-    err = e.pose - x
-    err[2] = wrap_angle(err[2])
-    return e, err
+        d = np.hypot(*(L[vis] - x[:2]).T)
+        zz[:, 0] += (range_k - 1.0) * d
+        return zz
+
+    return circling_drive(rng, e, L, steps, lambda x, d, w: _g(x, d + w, 0.0, speed_k - 1.0),
+                          max_range=6.0, sight=sight)
 
 
 def test_range_scale_over_seeds():

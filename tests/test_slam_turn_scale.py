@@ -10,7 +10,7 @@ import pytest
 from scipy import stats
 
 from kernel_refs import NB
-from slam_refs import correlated_filter, observe
+from slam_refs import circling_drive, correlated_filter, observe
 from slamnav.config.slam import SlamSettings
 from slamnav.geometry import wrap_angle
 from slamnav.geometry.numdiff import numerical_jacobian
@@ -202,24 +202,9 @@ def _drive(seed, std, k_true=1.15, steps=400, fej=False, walk=0.0, **kw):
     s = SlamSettings(association=kw.pop("association", "known"), sigma_range_m=0.1,
                      sigma_bearing_rad=0.02, kernels="numpy", turn_scale_std=std,
                      turn_scale_walk=walk, fej=fej, **kw)
-    e = EkfSlam(s)
-    x = np.zeros(3)
-    Q = np.diag([1e-4, 2.5e-5, 1e-4])
-    for k in range(steps):
-        # the filter's model exactly: x ⊕ (dx + w_x, dy + w_y, k_true dθ + w_θ)
-        d = np.array([0.1, 0.0, 0.04 * math.sin(k / 40.0) + 0.03])
-        w = rng.multivariate_normal(np.zeros(3), Q)
-        x = _g(x, d + w + [0.0, 0.0, (k_true - 1.0) * d[2]], 0.0)
-        e.predict(Odom(k * 0.1, d, Q))
-        if k % 3:
-            continue
-        dx = L - x[:2]
-        vis = np.flatnonzero((np.hypot(dx[:, 0], dx[:, 1]) < 5) & (np.abs(wrap_angle(
-            np.arctan2(dx[:, 1], dx[:, 0]) - x[2])) < 0.6))         # a ±34° camera
-        e.update(k * 0.1, observe(rng, L, x, vis), ids=vis.tolist())
-    err = e.pose - x
-    err[2] = wrap_angle(err[2])
-    return e, err
+    # the filter's model exactly: x ⊕ (dx + w_x, dy + w_y, k_true dθ + w_θ)
+    return circling_drive(rng, EkfSlam(s), L, steps, lambda x, d, w: _g(
+        x, d + w + [0.0, 0.0, (k_true - 1.0) * d[2]], 0.0))
 
 
 def test_scale_and_pose_are_consistent_over_seeds():
