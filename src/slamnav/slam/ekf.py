@@ -1192,7 +1192,19 @@ class EkfSlam:
             self._xl[N:N + 2] = x[N:N + 2]      # the first estimate, kept for FEJ
         cross = Gx @ P[:3, :N]                                   # (2, N)
         Pll = Gx @ P[:3, :3] @ Gx.T + Gz @ self.R @ Gz.T
-        if self._nb:
+        if self._nb and not self._hs:
+            # the bias alone: the expressions it always had (the same rounding)
+            Gb = np.array([-ca, -sa])                            # ∂m/∂b
+            pb = P[:N, jb]
+            cross += np.outer(Gb, pb)
+            prb = P[:3, jb]
+            cb = Gx @ prb + Gb * P[jb, jb]                       # Cov(m, b)
+            t = np.outer(Gx @ prb, Gb)
+            Pll += t + t.T + np.outer(Gb, Gb) * P[jb, jb]
+            P[N:N + 2, jb] = cb
+            P[jb, N:N + 2] = cb
+            Gc, cc = Gb[:, None], np.array([jb])
+        elif self._nb:
             # ∂m/∂b = −u/k, ∂m/∂s = −u·r/k (u the sighting's direction, r the distance)
             u = np.array([ca, sa])
             Gc = np.column_stack(([-u / k] if self._hb else []) +
@@ -1208,7 +1220,9 @@ class EkfSlam:
             P[cc, N:N + 2] = cm.T
         for j in range(je, je + self._ns):
             ce = Gx @ P[:3, j]                                   # Cov(m, e)
-            if self._nb:
+            if self._nb and not self._hs:
+                ce = ce + Gb * P[jb, j]
+            elif self._nb:
                 ce = ce + Gc @ P[cc, j]
             P[N:N + 2, j] = ce
             P[j, N:N + 2] = ce

@@ -126,6 +126,13 @@ def predict_obs_rb(kb, x, P, idx, R, sp, xl, cal):
         Hx[:, 0, :] *= k
         Hm[:, 0, :] *= k
         zp[:, 0] = k * d
+    if not hs:      # the bias alone: the expressions it always had (same rounding)
+        c = _cross_terms(P, idx, Hx, Hm, jb)
+        S[:, 0, 0] += 2.0 * c[:, 0] + P[jb, jb]
+        S[:, 0, 1] += c[:, 1]
+        S[:, 1, 0] += c[:, 1]
+        zp[:, 0] += b
+        return zp, S, Hx, Hm
     cols = cal_cols(cal)
     hc = np.column_stack(([np.ones_like(d)] if hb else []) + ([d] if hs else []))
     for q, col in enumerate(cols):
