@@ -210,7 +210,8 @@ class SlamSettings(Settings):
         size is. The odometry sets the map's scale, so s is observable when it is
         trusted (with ``speed_scale_std`` only their product is). 0 = no such state
         (the default); the estimate is in ``summary.json`` (``range_scale``). EKF only
-        (the smoothing back-ends refuse it).
+        (the smoothing back-ends refuse it). Its σ is overconfident on long drives
+        (docs/real-data.md, "Range and speed scales").
     turn_scale_std : float
         Prior σ of a turn-scale error e estimated as a state (self-calibration of the
         odometry's turn rate: every increment's dθ is taken as (1 + e)·dθ, prior mean
