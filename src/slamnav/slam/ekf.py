@@ -520,29 +520,53 @@ class EkfSlam:
         r01 = c * s * (q00 - q11) + (c * c - s * s) * q01
         r02 = c * q02 - s * q12
         r12 = s * q02 + c * q12
-        add = None
         if self._ns:
             # with the active scales k (h_k = ∂x'/∂k): P_r += Σ_k (G P_rk h_kᵀ + h_k (G
             # P_rk)ᵀ) + Σ_kl h_k h_lᵀ P_kl; P_rj ← G P_rj + Σ_k h_k P_kj for every scale
-            # j (kept exact in the upper triangle: _flush leaves those columns alone)
+            # j (kept exact in the upper triangle: _flush leaves those columns alone).
+            # Python floats: this is the hot path, and ns ≤ 3
             P = self._P
             # from the previous prediction (none before the first: a log's clock may
             # start anywhere, e.g. at a Unix time)
             dt = 0.0 if self._t_walk is None else float(odom.t) - self._t_walk
             self._t_walk = float(odom.t)
             ns = self._ns
-            Q = np.empty((3, ns))           # G P_rj
-            Q[0] = P[0, je:je + ns] + ua * P[2, je:je + ns]
-            Q[1] = P[1, je:je + ns] + ub * P[2, je:je + ns]
-            Q[2] = P[2, je:je + ns]
-            Pss = P[je:je + ns, je:je + ns]
-            Pss = np.triu(Pss) + np.triu(Pss, 1).T
-            Hk = np.zeros((3, ns))          # h_k in the active columns
-            for jk, hv in act:
-                Hk[:, jk - je] = hv
-            A = Q @ Hk.T
-            add = A + A.T + Hk @ Pss @ Hk.T
-            P[:3, je:je + ns] = Q + Hk @ Pss
+            q = []                          # G P_rj
+            for j in range(je, je + ns):
+                p2 = float(P[2, j])
+                q.append((float(P[0, j]) + ua * p2, float(P[1, j]) + ub * p2, p2))
+            # the upper triangle of P_r's increment, unrolled (Python loops cost more)
+            i00 = i01 = i02 = i11 = i12 = i22 = 0.0
+            for jk, (h0, h1, h2) in act:
+                q0, q1, q2 = q[jk - je]
+                i00 += q0 * h0 + h0 * q0
+                i01 += q0 * h1 + h0 * q1
+                i02 += q0 * h2 + h0 * q2
+                i11 += q1 * h1 + h1 * q1
+                i12 += q1 * h2 + h1 * q2
+                i22 += q2 * h2 + h2 * q2
+                for jl, (l0, l1, l2) in act:
+                    pkl = float(P[min(jk, jl), max(jk, jl)])
+                    i00 += h0 * l0 * pkl
+                    i01 += h0 * l1 * pkl
+                    i02 += h0 * l2 * pkl
+                    i11 += h1 * l1 * pkl
+                    i12 += h1 * l2 * pkl
+                    i22 += h2 * l2 * pkl
+            n00 += i00
+            n01 += i01
+            n02 += i02
+            n11 += i11
+            n12 += i12
+            p22 += i22
+            for j in range(je, je + ns):
+                a0, a1, a2 = q[j - je]
+                for jk, hv in act:
+                    pkj = float(P[min(jk, j), max(jk, j)])
+                    a0 += hv[0] * pkj
+                    a1 += hv[1] * pkj
+                    a2 += hv[2] * pkj
+                P[:3, j] = (a0, a1, a2)
             if dt > 0.0:
                 for j in range(je, je + self._nturn):   # the walk: turn scales only
                     P[j, j] += self._walk2 * dt
@@ -558,8 +582,6 @@ class EkfSlam:
                 h[i + 2] += hv[2]
         Pr[:] = ((n00 + r00, n01 + r01, n02 + r02), (n01 + r01, n11 + r11, n12 + r12),
                  (n02 + r02, n12 + r12, p22 + q22))
-        if add is not None:
-            Pr += add
         if self._n or self._nt:
             self._ab[0] += ua
             self._ab[1] += ub
@@ -1192,38 +1214,31 @@ class EkfSlam:
             self._xl[N:N + 2] = x[N:N + 2]      # the first estimate, kept for FEJ
         cross = Gx @ P[:3, :N]                                   # (2, N)
         Pll = Gx @ P[:3, :3] @ Gx.T + Gz @ self.R @ Gz.T
-        if self._nb and not self._hs:
-            # the bias alone: the expressions it always had (the same rounding)
-            Gb = np.array([-ca, -sa])                            # ∂m/∂b
-            pb = P[:N, jb]
-            cross += np.outer(Gb, pb)
-            prb = P[:3, jb]
-            cb = Gx @ prb + Gb * P[jb, jb]                       # Cov(m, b)
-            t = np.outer(Gx @ prb, Gb)
-            Pll += t + t.T + np.outer(Gb, Gb) * P[jb, jb]
-            P[N:N + 2, jb] = cb
-            P[jb, N:N + 2] = cb
-            Gc, cc = Gb[:, None], np.array([jb])
-        elif self._nb:
-            # ∂m/∂b = −u/k, ∂m/∂s = −u·r/k (u the sighting's direction, r the distance)
+        if self._nb:
+            # ∂m/∂b = −u/k, ∂m/∂s = −u·r/k (u the sighting's direction, r the distance);
+            # column by column, so that the bias alone keeps the rounding it always had
             u = np.array([ca, sa])
             Gc = np.column_stack(([-u / k] if self._hb else []) +
                                  ([-u * r / k] if self._hs else []))
             cc = jb + np.arange(self._nb)
-            pc = P[cc, :N]                                       # (nc, N)
-            cross += Gc @ pc
-            Pcc = P[np.ix_(cc, cc)]
-            t = Gx @ P[:3][:, cc] @ Gc.T
-            Pll += t + t.T + Gc @ Pcc @ Gc.T
-            cm = Gx @ P[:3][:, cc] + Gc @ Pcc                    # Cov(m, calibration)
-            P[N:N + 2, cc] = cm
-            P[cc, N:N + 2] = cm.T
+            t = np.zeros((2, 2))
+            quad = np.zeros((2, 2))
+            for qa, ja in enumerate(cc):
+                cross += np.outer(Gc[:, qa], P[:N, ja])
+                t += np.outer(Gx @ P[:3, ja], Gc[:, qa])
+                for qb, jb_ in enumerate(cc):
+                    quad += np.outer(Gc[:, qa], Gc[:, qb]) * P[min(ja, jb_), max(ja, jb_)]
+            Pll += t + t.T + quad
+            for qa, ja in enumerate(cc):
+                cm = Gx @ P[:3, ja]                              # Cov(m, calibration)
+                for qb, jb_ in enumerate(cc):
+                    cm = cm + Gc[:, qb] * P[min(ja, jb_), max(ja, jb_)]
+                P[N:N + 2, ja] = cm
+                P[ja, N:N + 2] = cm
         for j in range(je, je + self._ns):
             ce = Gx @ P[:3, j]                                   # Cov(m, e)
-            if self._nb and not self._hs:
-                ce = ce + Gb * P[jb, j]
-            elif self._nb:
-                ce = ce + Gc @ P[cc, j]
+            for qa in range(self._nb):
+                ce = ce + Gc[:, qa] * P[cc[qa], j]
             P[N:N + 2, j] = ce
             P[j, N:N + 2] = ce
         P[N:N + 2, :N] = cross

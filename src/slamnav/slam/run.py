@@ -274,9 +274,10 @@ def range_bias_summary(b: float, std: float, prior_std: float) -> dict:
             "beyond_prior": bool(abs(b) > 2.0 * prior_std)}
 
 
-def range_scale_summary(k: float, std: float, prior_std: float) -> dict:
-    """``summary.json``'s ``range_scale``: the estimate of 1 + s, its σ, the prior σ
-    of s, and ``beyond_prior`` (|s| beyond 2 prior σ, as for the bias)."""
+def scale_summary(k: float, std: float, prior_std: float) -> dict:
+    """``summary.json``'s ``range_scale`` and ``speed_scale``: the estimate of 1 + s,
+    its σ, the prior σ of s, and ``beyond_prior`` (|s| beyond 2 prior σ, as for the
+    bias)."""
     return {"estimate": float(k), "std": float(std), "prior_std": float(prior_std),
             "beyond_prior": bool(abs(k - 1.0) > 2.0 * prior_std)}
 
@@ -360,7 +361,7 @@ def run_slam(records: Iterable, settings: SlamSettings | None = None,
         summary["range_bias"] = range_bias_summary(rb[0], rb[1], s.range_bias_std_m)
     rs = ekf.range_scale
     if rs is not None:
-        summary["range_scale"] = range_scale_summary(rs[0], rs[1], s.range_scale_std)
+        summary["range_scale"] = scale_summary(rs[0], rs[1], s.range_scale_std)
     ts = ekf.turn_scales
     if ts:                  # the odometry's turn scale(s) estimated as a state
         summary["turn_scale"] = {"estimate": ts[0][0], "std": ts[0][1],
@@ -371,7 +372,7 @@ def run_slam(records: Iterable, settings: SlamSettings | None = None,
                 side: {"estimate": k, "std": sd} for side, (k, sd) in zip(("left", "right"), ts)}
     vs = ekf.speed_scale
     if vs is not None:      # the odometry's speed scale estimated as a state
-        summary["speed_scale"] = range_scale_summary(vs[0], vs[1], s.speed_scale_std)
+        summary["speed_scale"] = scale_summary(vs[0], vs[1], s.speed_scale_std)
     if bank is not None:
         summary["hypotheses"] = {**bank.stats, "final": len(bank.hyps),
                                  "log_likelihood": [h.score for h in bank.hyps]}

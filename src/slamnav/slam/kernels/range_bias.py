@@ -85,17 +85,18 @@ def distance_of(x, cal, zr):
     return (np.asarray(zr, float) - b) / (1.0 + s)
 
 
+def _coeffs(d, hb, hs):
+    """(m, nc) columns ∂z_r/∂b = 1, ∂z_r/∂s = d for distances ``d`` (m,)."""
+    return np.column_stack(([np.ones_like(d)] if hb else []) + ([d] if hs else [])) \
+        if (hb or hs) else np.zeros((d.size, 0))
+
+
 def cal_coeffs(x, cal, zr_pred):
     """∂z_r/∂(calibration) per landmark, shape (m, nc): 1 for b, the predicted
     distance for s (from the predicted ranges ``zr_pred``, calibration included)."""
     jb, hb, hs = cal
     zr_pred = np.asarray(zr_pred, float).reshape(-1)
-    cols = []
-    if hb:
-        cols.append(np.ones_like(zr_pred))
-    if hs:
-        cols.append(distance_of(x, cal, zr_pred))
-    return np.column_stack(cols) if cols else np.zeros((zr_pred.size, 0))
+    return _coeffs(distance_of(x, cal, zr_pred) if hs else zr_pred, hb, hs)
 
 
 def _cross_terms(P, idx, Hx, Hm, col):
@@ -116,7 +117,6 @@ def predict_obs_rb(kb, x, P, idx, R, sp, xl, cal):
         return zp, S, Hx, Hm
     jb, hb, hs = cal
     b, s = _bs(x, cal)
-    zp, S, Hx, Hm = zp.copy(), S.copy(), Hx.copy(), Hm.copy()
     d = zp[:, 0].copy()
     if hs:
         k = 1.0 + s
@@ -126,23 +126,20 @@ def predict_obs_rb(kb, x, P, idx, R, sp, xl, cal):
         Hx[:, 0, :] *= k
         Hm[:, 0, :] *= k
         zp[:, 0] = k * d
-    if not hs:      # the bias alone: the expressions it always had (same rounding)
-        c = _cross_terms(P, idx, Hx, Hm, jb)
-        S[:, 0, 0] += 2.0 * c[:, 0] + P[jb, jb]
-        S[:, 0, 1] += c[:, 1]
-        S[:, 1, 0] += c[:, 1]
-        zp[:, 0] += b
-        return zp, S, Hx, Hm
     cols = cal_cols(cal)
-    hc = np.column_stack(([np.ones_like(d)] if hb else []) + ([d] if hs else []))
+    hc = _coeffs(d, hb, hs)
+    # the increments summed first, then added: with the bias alone this is the
+    # rounding the bias state always had
+    i00, i01 = np.zeros(len(d)), np.zeros(len(d))
     for q, col in enumerate(cols):
         c = _cross_terms(P, idx, Hx, Hm, col)
-        S[:, 0, 0] += 2.0 * hc[:, q] * c[:, 0]
-        S[:, 0, 1] += hc[:, q] * c[:, 1]
-        S[:, 1, 0] += hc[:, q] * c[:, 1]
+        i00 += 2.0 * hc[:, q] * c[:, 0]
+        i01 += hc[:, q] * c[:, 1]
     Pcc = P[np.ix_(cols, cols)]
     Pcc = np.triu(Pcc) + np.triu(Pcc, 1).T
-    S[:, 0, 0] += np.einsum("mi,ij,mj->m", hc, Pcc, hc)
+    S[:, 0, 0] += i00 + np.einsum("mi,ij,mj->m", hc, Pcc, hc)
+    S[:, 0, 1] += i01
+    S[:, 1, 0] += i01
     zp[:, 0] += b
     return zp, S, Hx, Hm
 
