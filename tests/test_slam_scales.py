@@ -229,26 +229,51 @@ def test_off_has_no_state_and_bad_values_are_refused():
                 SlamSettings(**{key: bad})
 
 
-def test_summary_records_the_estimates_and_the_smoothers_refuse_them(tmp_path):
-    from slamnav.errors import ConfigError
-    from slamnav.slam import run_slam
+def _log(steps=60):
+    """Odometry and known-id sightings of 8 landmarks on a gentle turn."""
     from slamnav.types import Obs
     rng = np.random.default_rng(2)
     L = rng.uniform(-5, 5, (8, 2))
     recs, x = [], np.zeros(3)
-    for k in range(60):
+    for k in range(steps):
         d = np.array([0.1, 0.0, 0.05])
         x = _g(x, d, 0.0, 0.0)
         recs.append(Odom(k * 0.1, d, np.diag([1e-4, 1e-4, 1e-4])))
         for j, (r, b) in enumerate(observe(rng, L, x, np.arange(8))):
             recs.append(Obs(k * 0.1, float(r), float(b), j))
+    return recs
+
+
+def test_summary_records_the_estimates_and_the_smoothers_refuse_them(tmp_path):
+    from slamnav.errors import ConfigError
+    from slamnav.slam import run_slam
+    recs = _log()
     s = SlamSettings(association="known", range_scale_std=0.05, speed_scale_std=0.05)
     run = run_slam(recs, s)
     for key in ("range_scale", "speed_scale"):
         est = run.summary[key]
         assert abs(est["estimate"] - 1.0) < 3 * est["std"] and est["prior_std"] == 0.05
     assert "range_scale" not in run_slam(recs, SlamSettings(association="known")).summary
-    pytest.importorskip("gtsam")
     from slamnav.smoothing import run_smoother
     with pytest.raises(ConfigError, match="speed_scale_std"):
         run_smoother(recs, s.model_copy(update={"backend": "isam2", "range_scale_std": 0.0}))
+
+
+@pytest.mark.parametrize("text,key", [
+    ("range_scale_std = -0.1", "range_scale_std"),
+    ("range_scale_std = 0.9", "range_scale_std"),
+    ("speed_scale_std = nan", "speed_scale_std"),
+    ('backend = "isam2"\nspeed_scale_std = 0.05', "speed_scale_std")])
+def test_cli_refuses_bad_values_with_one_line(tmp_path, capsys, text, key):
+    from slam_refs import slam_with_config
+    rc, err, summ = slam_with_config(tmp_path, _log(steps=5), text + "\n", capsys)
+    assert rc == 2 and len(err) == 1 and key in err[0]
+    assert summ is None
+
+
+def test_cli_writes_the_estimates(tmp_path):
+    from slam_refs import slam_with_config
+    rc, _, summ = slam_with_config(tmp_path, _log(),
+                                   "range_scale_std = 0.05\nspeed_scale_std = 0.05\n")
+    assert rc == 0
+    assert summ["range_scale"]["prior_std"] == 0.05 and summ["speed_scale"]["std"] > 0
