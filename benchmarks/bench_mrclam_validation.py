@@ -26,7 +26,9 @@ The "range bias" column is the camera offset the filter estimated from the log
 (``range_bias_std_m`` > 0, the MRCLAM default; "-" without that state; "(beyond
 prior)" when it left 2 prior σ: a calibration that ran away). The "turn scale"
 column is the odometry's turn scale the filter estimated as a state (× the fitted ω
-scale; ``--set turn_scale_std=0.1``, off by default: "-").
+scale; ``--set turn_scale_std=0.1``, off by default: "-"). The "range scale / speed
+scale" column is the pair the filter estimated (known ids: the MRCLAM default; "-"
+without those states).
 """
 
 from __future__ import annotations
@@ -40,6 +42,14 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = Path(os.environ.get("SLAMNAV_DATA", ROOT.parent / "shared" / "data"))
+
+
+def _scales(row) -> str:
+    """'1.027 / 1.027' (the range and speed scales estimated), or '-'."""
+    rs, vs = row.get("range_scale"), row.get("speed_scale")
+    if rs is None and vs is None:
+        return "-"
+    return " / ".join("-" if v is None else f"{v:.3f}" for v in (rs, vs))
 
 
 def _kv(items):
@@ -138,8 +148,8 @@ def main(argv=None):
     modes = [m for m in (True, False) if a.only is None or (a.only == "known") == m]
     print("| recording | robot | association | ATE, m | aligned ATE, m | DR ATE, m | landmarks |"
           " pose NEES median | in 95 % band | ω scale | v scale | range bias, m | turn scale |"
-          " association: precision / wrong / duplicates | s |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+          " range scale / speed scale | association: precision / wrong / duplicates | s |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     rows = []
     for folder, label, pert in runs:
         robots = robots_in(folder) if a.robots is None else [int(r) for r in
@@ -165,6 +175,7 @@ def main(argv=None):
                       f"{_f(row.get('range_bias_m'), '+.3f')}"
                       f"{' (beyond prior)' if row.get('range_bias_beyond_prior') else ''} | "
                       f"{_f(row.get('turn_scale'), '.3f')} | "
+                      f"{_scales(row)} | "
                       f"{_assoc(row)} | {row['wall_s']:.1f} |")
                 sys.stdout.flush()
     if a.json:

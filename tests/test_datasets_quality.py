@@ -137,14 +137,18 @@ def test_mrclam_dataset2_unknown_ids_meet_the_target(robot):
 @pytest.mark.parametrize("robot", [1, 2, 3, 4, 5])
 def test_mrclam_dataset2_known_ids_meet_the_target_with_the_drive_model(robot):
     """Issue 13 target on a recording the drive model's fixed value (v_turn_coef, from
-    Dataset 1's Vicon) was not set on: known ids <= 0.5 m on every robot (measured
-    0.28/0.32/0.36/0.26/0.30 m with the range-bias state; without it
-    0.25/0.32/0.37/0.28/0.29 m; ranges as logged 0.16/0.20/0.36/0.31/0.31 m; without
-    the drive model 0.32/0.21/0.59/0.56/0.22 m)."""
+    Dataset 1's Vicon) was not set on: known ids <= 0.5 m and median pose NEES <= 6 on
+    every robot. Measured 2026-12-18 with the range and speed scales and the gauge
+    (the default): 0.23/0.08/0.15/0.25/0.31 m, NEES 0.97/0.53/1.44/0.82/1.26. Without
+    the scale states 0.26/0.28/0.12/0.27/0.30 m, NEES 2.96/**36.4**/1.84/1.88/3.33
+    (robot 2's camera reads 5 % long); earlier, without the drive model, up to 0.59 m."""
+    from slamnav.datasets.validation import validation_metrics
     ds = load_dataset("mrclam", need("mrclam_dataset2"), robot=robot, known_ids=True)
     assert ds.counts["calibration"]["odom_tau_s"] > 0      # estimated from the log
-    m = run_dataset(ds, dataset_settings(ds, known_ids=True)).metrics
-    assert m["ate_rmse_m"] <= 0.5
+    res = run_dataset(ds, dataset_settings(ds, known_ids=True))
+    assert res.settings.range_scale_std > 0 and res.settings.scale_gauge
+    m = validation_metrics(res)
+    assert m["ate_rmse_m"] <= 0.5 and m["pose_nees_median"] <= 6, m
 
 
 @pytest.mark.slow

@@ -89,6 +89,17 @@ def test_known_ids_take_the_invariant_form_and_a_users_form_wins(tmp_path):
     assert dataset_settings(ds, {"outlier_gate_prob": 1.0}, known_ids=True).outlier_gate_prob == 1
     assert dataset_settings(ds, {"outlier_gate_prob": 0.99},
                             known_ids=True).outlier_gate_prob == 0.99
+    # range and speed scales (with the gauge): known ids only; a smoother, which has
+    # no such variable, does not get the loader's, but the user's are kept (refused
+    # later by the back-end, naming the key)
+    scales = lambda s: (s.range_scale_std, s.speed_scale_std, s.scale_gauge)  # noqa: E731
+    assert scales(dataset_settings(ds, known_ids=True)) == (0.05, 0.05, True)
+    assert scales(dataset_settings(ds)) == (0.0, 0.0, True)
+    assert scales(dataset_settings(ds, {"backend": "isam2"}, known_ids=True))[:2] == (0, 0)
+    assert dataset_settings(ds, {"backend": "batch", "speed_scale_std": 0.1},
+                            known_ids=True).speed_scale_std == 0.1
+    assert scales(resolve_mrclam_sim(None, {"slam.association": "known",
+                                            "slam.backend": "isam2"}).slam)[:2] == (0, 0)
     assert forms(dataset_settings(ds, {"association": "known"})) == (False, True)
     assert forms(dataset_settings(ds, {"fej": True}, known_ids=True)) == (True, False)
     assert forms(dataset_settings(ds, {"invariant": True})) == (False, True)

@@ -90,6 +90,10 @@ def command(name, path, out, robot, known_ids, association, sigma_range, sigma_b
     ts = res.run.summary.get("turn_scale") if res.run.summary else None
     if ts is not None:
         line += f"; turn scale {ts['estimate']:.3f} ± {ts['std']:.3f}"
+    for key in ("range_scale", "speed_scale"):
+        sc = res.run.summary.get(key) if res.run.summary else None
+        if sc is not None:
+            line += f"; {key.replace('_', ' ')} {sc['estimate']:.3f} ± {sc['std']:.3f}"
     refused = (m.get("filter_counts") or {}).get("outlier", 0)
     if refused:                                     # known ids: misread, not fused
         line += (f"; {refused} sighting(s) refused: beyond outlier_gate_prob of the "

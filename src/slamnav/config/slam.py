@@ -231,6 +231,13 @@ class SlamSettings(Settings):
         priors share it out. 0 = no such state (the default); the estimate is in
         ``summary.json`` (``speed_scale``). EKF only (the smoothing back-ends refuse
         it).
+    scale_gauge : bool
+        With both ``range_scale_std`` and ``speed_scale_std``: after every update the
+        two are put at their priors' optimum along what the data cannot tell apart
+        (the world larger, the ranges shorter and the odometry longer by the same
+        factor) and the filter's information along that direction is held at the
+        priors' (:mod:`slamnav.slam.scale_gauge`). False = the plain EKF, which gains
+        false information there and drifts (docs/ekf-internals.md).
     initial_capacity : int
         Landmarks the covariance buffer holds before it grows (doubling).
     backend : {"ekf", "isam2", "batch"}
@@ -288,6 +295,7 @@ class SlamSettings(Settings):
     turn_scale_walk: float = Field(0.0, ge=0, le=1)
     turn_scale_split: bool = False
     speed_scale_std: float = Field(0.0, ge=0, le=0.5)
+    scale_gauge: bool = True
     initial_capacity: int = Field(64, ge=1)
     backend: Literal["ekf", "isam2", "batch"] = "ekf"
     smoother: SmootherSettings = SmootherSettings()

@@ -128,7 +128,16 @@ SLAM_DEFAULTS = {"sigma_range_m": 0.15, "sigma_bearing_rad": 0.035, "fej": True,
 #: decimetres and leaves the filter overconfident for minutes, so a sighting beyond
 #: χ²(2)'s 1 − 10⁻⁶ quantile (d² 27.6: what a consistent filter exceeds once in a
 #: million) is not fused (``outlier_gate_prob``; docs/real-data.md, "Misread ids").
-SLAM_DEFAULTS_KNOWN = {"fej": False, "invariant": True, "outlier_gate_prob": 0.999999}
+#: Range and speed scales (known ids): the camera's range comes from a barcode's
+#: apparent size, so a focal length or barcode size off by a few per cent reads every
+#: range that much long (robot 2: +5 % on both days against Vicon), and the commands'
+#: speed is not the robot's (Vicon: 1.02–1.04 × on all ten). Only their product is
+#: observable; each gets a prior σ of 5 % (a calibration known to no better) and the
+#: scale gauge keeps their split where the priors put it and the filter honest along
+#: it (docs/real-data.md, "Range and speed scales"). Not with unknown ids: there
+#: Dataset 1 robot 1 went 0.34 → 1.07 m with 44 landmarks.
+SLAM_DEFAULTS_KNOWN = {"fej": False, "invariant": True, "outlier_gate_prob": 0.999999,
+                       "range_scale_std": 0.05, "speed_scale_std": 0.05}
 
 
 def nominal_noise(keys) -> dict:

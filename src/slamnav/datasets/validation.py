@@ -283,7 +283,9 @@ def validation_metrics(res) -> dict:
         odometry scales used (``calibration.*``), the range bias estimated
         (``range_bias_m``, ``range_bias_std_m``, ``range_bias_beyond_prior``: when the
         filter has that state), the turn scale estimated (``turn_scale``,
-        ``turn_scale_std``: with ``turn_scale_std`` > 0), the association's scores against the dataset's own
+        ``turn_scale_std``: with ``turn_scale_std`` > 0), the range and speed scales
+        estimated (``range_scale``, ``speed_scale`` and their ``_std``: with those
+        states), the association's scores against the dataset's own
         ids (``association.precision``, ``.wrong``, ``.duplicates``, ``.impure``,
         ``.first_wrong_t``: unknown association on a dataset that knows them),
         ``observations``, ``duration_s``, ``distance_m``.
@@ -310,7 +312,8 @@ def validation_metrics(res) -> dict:
         if k in cal:
             row[f"calibration.{k}"] = cal[k]
     for k in ("range_bias_m", "range_bias_std_m", "range_bias_beyond_prior",
-              "turn_scale", "turn_scale_std"):
+              "turn_scale", "turn_scale_std", "range_scale", "range_scale_std",
+              "speed_scale", "speed_scale_std"):
         if k in m:
             row[k] = m[k]
     sc = m.get("association_scores")

@@ -55,6 +55,7 @@ from ..models.motion import odometry_step
 from ..models.noise import odometry_cov
 from ..types import Odom
 from . import kernels as _kern
+from . import scale_gauge as _gauge
 from .kernels import range_bias as _rb
 from .association import jcbb, jcbb_scan, nearest_neighbour
 from .tracks import TentativeTracks
@@ -200,6 +201,11 @@ class EkfSlam:
         # speed-scale error v (``speed_scale_std``): after the turn scale(s), the
         # increment's (dx, dy) read as (1 + v)·(dx, dy); the same deferred machinery
         self._nv = 1 if s.speed_scale_std > 0 else 0
+        # both scales: only their product is observable; the split is held at the
+        # priors' (scale_gauge; exact about a known start, without a sensor offset)
+        self._gauge = bool(s.scale_gauge and self._hs and self._nv
+                           and self._offset is None)
+        self._p0 = (float(s.initial_pose[0]), float(s.initial_pose[1]))
         self._ns = self._nturn + self._nv
         self._walk2 = s.turn_scale_walk ** 2
         self._t_walk: float | None = None   # last prediction's stamp (the walk's clock)
@@ -708,11 +714,38 @@ class EkfSlam:
             self._augment(z[i], lid)
             decisions[i] = _decision(int(i), "new", int(lid), decisions[i].d2
                                     if decisions[i] is not None else math.inf)
+        if self._gauge and pairs:
+            self._fix_gauge()
         self._manage(pairs, t)
         self._scan += 1
         for d in decisions:
             self.counts[d.kind] += 1
         return decisions  # type: ignore[return-value]
+
+    def _fix_gauge(self):
+        """Both scale states: the split of (1 + s)(1 + v) back at the priors' optimum
+        and no more information along it than the priors give
+        (:func:`.scale_gauge.fix_scale_gauge`). O(N³) (a Cholesky of P)."""
+        self._flush()
+        self._mirror()
+        N, n = self._N, self._n
+        pos = np.empty(n + 1, dtype=np.int64)
+        pos[0] = 0
+        pos[1:] = 3 + 2 * np.arange(n)
+        js = self._jb + int(self._hb)
+        jv = self._je + self._nturn
+        s = self.settings
+        beta, alpha = _gauge.fix_scale_gauge(self._x[:N], self._P[:N, :N], pos, js, jv,
+                                             self._p0, s.range_scale_std,
+                                             s.speed_scale_std)
+        if alpha is None:
+            self.counts["gauge_skipped"] = self.counts.get("gauge_skipped", 0) + 1
+        u = 1.0 + beta
+        if self._xl is not None:        # FEJ points and correction: positions too
+            lp = pos[1:]
+            for k in (0, 1):
+                self._xl[lp + k] = self._p0[k] + u * (self._xl[lp + k] - self._p0[k])
+            self._corr = [u * self._corr[0], u * self._corr[1]]
 
     def _hold_tentative(self, z, new, decisions):
         """Offer would-be new landmarks to the tentative tracks; returns the promoted."""
