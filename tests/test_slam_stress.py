@@ -88,7 +88,7 @@ def test_fej_batch_blind_wander_no_longer_diverges(seed, kernels):
     assert np.abs(ekf.pose[:2]).max() < 1e4 and np.sqrt(ekf.pose_cov[0, 0]) < 1e4
 
 
-def _room_run(seed, update, fej, kernels, min_obs, check_every=500):
+def _room_run(seed, update, fej, kernels, min_obs, check_every=500, **extra):
     """MRCLAM-like room (15 × 8 m, 12 landmarks, camera ±31°, ranges ≤ 6 m) driven in
     segments: drive, pure rotation in place (var_y 1e-7), parking at 0.3-0.8 m from a
     landmark with zero-motion ODOMs (covariance 1e-10 I) and repeated sightings, and
@@ -99,7 +99,7 @@ def _room_run(seed, update, fej, kernels, min_obs, check_every=500):
     ekf = EkfSlam(SlamSettings(association="known", sigma_range_m=0.15,
                                sigma_bearing_rad=0.035, fej=fej is True,
                                invariant=fej == "invariant", update=update,
-                               kernels=kernels))
+                               kernels=kernels, **extra))
     pose = np.zeros(3)
     worst = np.inf
     t, scans, mode, left, target = 0.0, 0, "drive", 0, 0
@@ -184,6 +184,31 @@ def test_million_updates_compiled_keep_P_symmetric_psd():
 
 def test_numpy_twin_keeps_P_symmetric_psd():
     assert _stress("numpy", 3_000) >= 18_000
+
+
+@pytest.mark.parametrize("update,fej", [("batch", "invariant"), ("sequential", False)])
+def test_scale_states_and_their_gauge_keep_the_whole_P_psd(update, fej):
+    """The same room with a range bias, both scales and the gauge (a Cholesky of P and
+    a rank-one addition after every scan): the whole covariance, calibration states
+    included, stays symmetric PSD and no update or gauge step is skipped; the truth
+    has no scale error and the split stays even at 0.98. (Without the gauge it went to
+    1.14 / 0.84; under FEJ every scale state ran away, range 0.40-0.78, so FEJ with
+    them is refused.)"""
+    ekf, worst = _room_run(7, update, fej, "numpy", 2_000, check_every=100,
+                           range_bias_std_m=0.3, range_scale_std=0.05,
+                           speed_scale_std=0.05)
+    assert worst > -1e-9
+    assert ekf.counts["updates_skipped"] == 0 and ekf.counts.get("gauge_skipped", 0) == 0
+    ekf._mirror()
+    P = ekf._P[:ekf._N, :ekf._N]
+    assert np.array_equal(P, P.T) and np.isfinite(ekf._x[:ekf._N]).all()
+    ev = np.linalg.eigvalsh(P)
+    assert ev[0] > 0, ev[0]
+    (k, sk), (kv, sv) = ekf.range_scale, ekf.speed_scale
+    assert abs(k - kv) < 1e-9 and sk > 0.05 / math.sqrt(2) - 1e-3
+    assert abs(k - 1.0) < 2 * sk
+    with pytest.raises(ValueError, match="fej cannot be used with range_scale_std"):
+        SlamSettings(fej=True, range_scale_std=0.05)
 
 
 # --- the guard: a failed factorisation skips the update, never a traceback ---------------

@@ -230,14 +230,16 @@ class SlamSettings(Settings):
         ratio of the two scales is observable (nothing else measures length); their
         priors share it out. 0 = no such state (the default); the estimate is in
         ``summary.json`` (``speed_scale``). EKF only (the smoothing back-ends refuse
-        it).
+        it). Neither scale state with ``fej`` (refused: under FEJ they ran away in the
+        stress test); the standard and the invariant forms take them.
     scale_gauge : bool
         With both ``range_scale_std`` and ``speed_scale_std``: after every update the
         two are put at their priors' optimum along what the data cannot tell apart
         (the world larger, the ranges shorter and the odometry longer by the same
         factor) and the filter's information along that direction is held at the
-        priors' (:mod:`slamnav.slam.scale_gauge`). False = the plain EKF, which gains
-        false information there and drifts (docs/ekf-internals.md).
+        priors' (:mod:`slamnav.slam.scale_gauge`). Not with a sensor offset (the
+        orbit would not be exact; the gauge is then off). False = the plain EKF, which
+        gains false information there and drifts (docs/ekf-internals.md).
     initial_capacity : int
         Landmarks the covariance buffer holds before it grows (doubling).
     backend : {"ekf", "isam2", "batch"}
@@ -315,6 +317,12 @@ class SlamSettings(Settings):
                              "set fej = false")
         if any(s < 0 for s in self.initial_pose_std):
             raise ValueError("initial_pose_std must be >= 0")
+        if self.fej and (self.range_scale_std > 0 or self.speed_scale_std > 0):
+            # measured: in the stress room every scale state ran away under FEJ (range
+            # scale 0.40-0.78, speed 0.89-1.74), the standard and invariant forms held
+            raise ValueError("fej cannot be used with range_scale_std or speed_scale_std "
+                             "(its frozen Jacobians let the scale states run away); set "
+                             "fej = false, or invariant = true")
         return self
 
     @property

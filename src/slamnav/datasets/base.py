@@ -279,7 +279,8 @@ def read_table(path: Path, ncols: int, names: tuple[str, ...]) -> np.ndarray:
     raise LogFormatError("cannot parse the table", path=str(path))  # pragma: no cover
 
 
-#: filter states only the EKF has (a smoother refuses them when the user sets them)
+#: filter states only the EKF's standard and invariant forms take (a smoother or FEJ
+#: refuses them when the user sets them)
 EKF_ONLY_STATES = ("range_scale_std", "speed_scale_std")
 #: settings of which at most one may be on: the EKF's linearisation forms
 EXCLUSIVE_FORMS = ("fej", "invariant")
@@ -291,9 +292,9 @@ def merge_slam_defaults(defaults: dict, known_defaults: dict, overrides: dict,
     the user's ``overrides`` (nested tables merged). A form the user turns on
     (``fej`` or ``invariant``) turns the defaults' other one off unless the user set
     that too, so ``--set fej=true`` works whichever form the dataset defaults to.
-    With a smoothing back-end the defaults' EKF-only states (:data:`EKF_ONLY_STATES`)
-    are left out: the graph has no such variable (the user's own are kept, and then
-    refused by the back-end)."""
+    With a smoothing back-end, or ``fej`` turned on by the user, the defaults' scale
+    states (:data:`EKF_ONLY_STATES`) are left out: the graph has no such variable, and
+    FEJ does not take them (the user's own are kept, and then refused naming the key)."""
     data = dict(defaults)
     if known:
         data.update(known_defaults)
@@ -302,7 +303,8 @@ def merge_slam_defaults(defaults: dict, known_defaults: dict, overrides: dict,
             for other in EXCLUSIVE_FORMS:
                 if other != k and other not in overrides:
                     data[other] = False
-    if overrides.get("backend", data.get("backend", "ekf")) != "ekf":
+    if overrides.get("backend", data.get("backend", "ekf")) != "ekf" or \
+            overrides.get("fej") is True:
         for k in EKF_ONLY_STATES:
             data.pop(k, None)
     return _deep_merge(data, overrides)

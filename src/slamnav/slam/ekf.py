@@ -204,7 +204,7 @@ class EkfSlam:
         # both scales: only their product is observable; the split is held at the
         # priors' (scale_gauge; exact about a known start, without a sensor offset)
         self._gauge = bool(s.scale_gauge and self._hs and self._nv
-                           and self._offset is None)
+                           and self._offset is None)     # (fej is refused with scales)
         self._p0 = (float(s.initial_pose[0]), float(s.initial_pose[1]))
         self._ns = self._nturn + self._nv
         self._walk2 = s.turn_scale_walk ** 2
@@ -738,6 +738,7 @@ class EkfSlam:
         beta, alpha = _gauge.fix_scale_gauge(self._x[:N], self._P[:N, :N], pos, js, jv,
                                              self._p0, s.range_scale_std,
                                              s.speed_scale_std)
+        self._lower_ok = True       # both triangles written, symmetric to the bit
         if alpha is None:
             self.counts["gauge_skipped"] = self.counts.get("gauge_skipped", 0) + 1
         u = 1.0 + beta

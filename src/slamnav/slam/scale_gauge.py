@@ -135,11 +135,10 @@ def fix_scale_gauge(x, P, pos, js, jv, p0, sd_s, sd_v):
         return 0.0, None
     x2, d = orbit(x, pos, js, jv, p0, beta)
     x[:] = x2
-    P *= d[:, None]
-    P *= d[None, :]
+    P *= np.outer(d, d)         # d_i d_j = d_j d_i exactly: P stays symmetric to the bit
     n = orbit_direction(x, pos, js, jv, p0)
     try:
-        with np.errstate(all="raise"):
+        with np.errstate(over="raise", invalid="raise", divide="raise", under="ignore"):
             cf = scipy.linalg.cho_factor(P, lower=True, check_finite=True)
             c = float(n @ scipy.linalg.cho_solve(cf, n))
     except (np.linalg.LinAlgError, FloatingPointError, ValueError):
