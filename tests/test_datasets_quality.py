@@ -89,23 +89,13 @@ def test_mrclam_omega_scale_improves_dead_reckoning():
     assert errs["auto"] < 0.7 * errs[1.0]
 
 
-#: Measured position RMSE / dead-reckoning RMSE with known ids (robots 1..5), FEJ on
-#: (the MRCLAM default): 0.47/5.06, 0.27/2.70, 0.19/3.98, 0.30/1.58, 0.78/3.18 m —
-#: at most 0.25 of dead reckoning's. (Standard EKF: 0.85, 0.87, 0.18, 0.42, 1.81 m.)
-@pytest.mark.slow
-@pytest.mark.parametrize("robot", [1, 2, 3, 4, 5])
-def test_mrclam_known_ids_well_below_dead_reckoning(robot):
-    ds = mrclam(robot)
-    m = run_dataset(ds, dataset_settings(ds, known_ids=True)).metrics
-    assert m["landmarks_matched"] == 15
-    assert m["ate_rmse_m"] < 0.4 * m["dead_reckoning"]["ate_rmse_m"]
-
-
 #: Unknown association with the loader's defaults (ranges converted from the camera's
 #: depth, JCBB, tentative landmarks of 2 sightings, provisional for 2 more by the
-#: consider update, a bank of 8 hypotheses with near-copies merged; FEJ; the drive
-#: model), measured 2026-12-17 night: 0.38/0.25/0.15/0.30/0.79 m with 15/15/15/16/15
-#: landmarks. (With the ranges as logged robot 5 missed the issue's target: 1.42 m.)
+#: consider update, a bank of 8 hypotheses with near-copies merged; the invariant form
+#: with the range and speed scales and their gauge; the drive model), measured
+#: 2026-12-18 night: 0.30/0.19/0.14/0.25/0.78 m with 15/15/15/14/15 landmarks (FEJ
+#: without the scale states 0.34/0.25/0.13/0.20/0.74 m). (With the ranges as logged
+#: robot 5 missed the issue's target: 1.42 m.)
 #: Landmarks 6 and 7 stand 0.73 m apart: some decisions are close calls.
 @pytest.mark.slow
 @pytest.mark.parametrize("robot", [1, 2, 3, 4, 5])
@@ -122,9 +112,10 @@ def test_mrclam_unknown_ids_meet_the_target(robot):
 def test_mrclam_dataset2_unknown_ids_meet_the_target(robot):
     """Issue 13 target on Dataset 2, which chose none of the association defaults but
     the bank's size (4 or 8 was decided on all three validation sets): ≤ 1.0 m and
-    ≤ 30 landmarks for the 15 tubes on every robot (measured 2026-12-17 night
-    0.38/0.31/0.19/0.29/0.28 m with 18/15/15/16/15 landmarks; with the ranges as
-    logged 0.38/0.18/0.17/0.32/0.28 m with 22/21/19/18/21)."""
+    ≤ 30 landmarks for the 15 tubes on every robot (measured 2026-12-18 night, the
+    invariant form with the scale states: 0.38/0.11/0.20/0.30/0.29 m with
+    17/15/15/15/15 landmarks; 2026-12-17 night with FEJ 0.38/0.31/0.19/0.29/0.28 m;
+    with the ranges as logged 0.38/0.18/0.17/0.32/0.28 m with 22/21/19/18/21)."""
     ds = load_dataset("mrclam", need("mrclam_dataset2"), robot=robot)
     res = run_dataset(ds, dataset_settings(ds))
     m = res.metrics
@@ -135,39 +126,36 @@ def test_mrclam_dataset2_unknown_ids_meet_the_target(robot):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("robot", [1, 2, 3, 4, 5])
-def test_mrclam_dataset2_known_ids_meet_the_target_with_the_drive_model(robot):
-    """Issue 13 target on a recording the drive model's fixed value (v_turn_coef, from
-    Dataset 1's Vicon) was not set on: known ids <= 0.5 m and median pose NEES <= 6 on
-    every robot. Measured 2026-12-18 with the range and speed scales and the gauge
-    (the default): 0.23/0.08/0.15/0.25/0.31 m, NEES 0.97/0.53/1.44/0.82/1.26. Without
-    the scale states 0.26/0.28/0.12/0.27/0.30 m, NEES 2.96/**36.4**/1.84/1.88/3.33
-    (robot 2's camera reads 5 % long); earlier, without the drive model, up to 0.59 m."""
+def test_mrclam_known_ids_meet_the_target_on_both_days(robot):
+    """Issue 13's known-ids target on both recordings, loader defaults: ATE ≤ 0.5 m and
+    median pose NEES ≤ 6 on every robot, well below dead reckoning, every tube mapped.
+    Measured 2026-12-18 (night, the range and speed scales with the gauge): D1
+    0.22/0.20/0.18/0.22/0.48 m, NEES 1.21/0.82/1.37/2.00/2.15; D2
+    0.23/0.08/0.15/0.25/0.31 m, NEES 0.97/0.53/1.44/0.82/1.26. Without the scale states
+    robot 2's NEES was 10.3 and 36.4 (its camera reads 5 % long). Dataset 2 set none of
+    the drive model's fixed values (v_turn_coef is from Dataset 1's Vicon).
+
+    The range bias the filter finds from each log alone is a property of the robot's
+    camera: the two days agree within 0.05 m (measured +0.041/+0.034, −0.003/+0.001,
+    +0.052/+0.058, +0.096/+0.126 m) and neither ran away. Robot 5 is left out of that:
+    the EKF's first minute on Dataset 1 is linearised at a heading 10–17° off
+    (docs/real-data.md, "A range-bias state")."""
     from slamnav.datasets.validation import validation_metrics
-    ds = load_dataset("mrclam", need("mrclam_dataset2"), robot=robot, known_ids=True)
-    assert ds.counts["calibration"]["odom_tau_s"] > 0      # estimated from the log
-    res = run_dataset(ds, dataset_settings(ds, known_ids=True))
-    assert res.settings.range_scale_std > 0 and res.settings.scale_gauge
-    m = validation_metrics(res)
-    assert m["ate_rmse_m"] <= 0.5 and m["pose_nees_median"] <= 6, m
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("robot", [1, 2, 3, 4])
-def test_mrclam_range_bias_is_the_same_camera_on_both_days(robot):
-    """The range bias the filter finds from each log alone (known ids) is a property
-    of the robot's camera: Datasets 1 and 2 agree within 0.05 m (measured +0.057/+0.089,
-    +0.010/+0.007, +0.062/+0.064, +0.120/+0.147 m) and neither ran away. Robot 5 is
-    left out: the EKF finds −0.047 on Dataset 1, where its first minute is linearised
-    at a heading 10–17° off, against +0.123 on Dataset 2 (the smoother: +0.108/+0.115;
-    docs/real-data.md, "A range-bias state")."""
     b = []
     for d in ("mrclam_dataset1", "mrclam_dataset2"):
         ds = load_dataset("mrclam", need(d), robot=robot, known_ids=True)
-        run = run_dataset(ds, dataset_settings(ds, known_ids=True)).run
-        rb = run.summary["range_bias"]
+        assert ds.counts["calibration"]["odom_tau_s"] > 0      # estimated from the log
+        res = run_dataset(ds, dataset_settings(ds, known_ids=True))
+        assert res.settings.range_scale_std > 0 and res.settings.scale_gauge
+        m = validation_metrics(res)
+        assert m["landmarks_matched"] == 15
+        assert m["ate_rmse_m"] <= 0.5 and m["pose_nees_median"] <= 6, (d, m)
+        assert m["ate_rmse_m"] < 0.4 * m["dead_reckoning.ate_rmse_m"]
+        rb = res.run.summary["range_bias"]
         assert not rb["beyond_prior"] and rb["prior_std_m"] == 0.3
         b.append(rb["estimate_m"])
-    assert abs(b[0] - b[1]) < 0.05 and min(b) > -0.02
+    if robot != 5:
+        assert abs(b[0] - b[1]) < 0.05 and min(b) > -0.02, b
 
 
 @pytest.mark.slow

@@ -70,9 +70,10 @@ def test_a_datasets_own_association_default_is_kept(tmp_path):
 
 
 def test_known_ids_take_the_invariant_form_and_a_users_form_wins(tmp_path):
-    """MRCLAM: FEJ with unknown ids, the right-invariant form with known ids (the CLI's
-    path and dataset studies alike); a form the user turns on replaces the default
-    one, so neither --set fej=true nor --set invariant=true meets the exclusion."""
+    """MRCLAM: the right-invariant form with known ids and unknown ids (the CLI's path
+    and dataset studies alike); a form the user turns on replaces the default one, so
+    --set fej=true does not meet the exclusion (and drops the loader's scale states,
+    which FEJ does not take)."""
     import numpy as np
 
     from slamnav.datasets.mrclam_sim import write_mrclam_like
@@ -81,7 +82,7 @@ def test_known_ids_take_the_invariant_form_and_a_users_form_wins(tmp_path):
     write_mrclam_like(tmp_path, np.random.default_rng(3), duration_s=60.0)
     ds = load_dataset("mrclam", tmp_path, robot=1)
     forms = lambda s: (s.fej, s.invariant)  # noqa: E731
-    assert forms(dataset_settings(ds)) == (True, False)
+    assert forms(dataset_settings(ds)) == (False, True)
     assert forms(dataset_settings(ds, known_ids=True)) == (False, True)
     # misread ids: gated with known ids only (unknown association has its own gates)
     assert dataset_settings(ds, known_ids=True).outlier_gate_prob == 0.999999
@@ -89,12 +90,13 @@ def test_known_ids_take_the_invariant_form_and_a_users_form_wins(tmp_path):
     assert dataset_settings(ds, {"outlier_gate_prob": 1.0}, known_ids=True).outlier_gate_prob == 1
     assert dataset_settings(ds, {"outlier_gate_prob": 0.99},
                             known_ids=True).outlier_gate_prob == 0.99
-    # range and speed scales (with the gauge): known ids only; a smoother, which has
+    # range and speed scales (with the gauge), known ids or not; a smoother, which has
     # no such variable, does not get the loader's, but the user's are kept (refused
     # later by the back-end, naming the key)
     scales = lambda s: (s.range_scale_std, s.speed_scale_std, s.scale_gauge)  # noqa: E731
     assert scales(dataset_settings(ds, known_ids=True)) == (0.05, 0.05, True)
-    assert scales(dataset_settings(ds)) == (0.0, 0.0, True)
+    assert scales(dataset_settings(ds)) == (0.05, 0.05, True)
+    assert scales(dataset_settings(ds, {"fej": True}))[:2] == (0, 0)
     assert scales(dataset_settings(ds, {"backend": "isam2"}, known_ids=True))[:2] == (0, 0)
     assert dataset_settings(ds, {"backend": "batch", "speed_scale_std": 0.1},
                             known_ids=True).speed_scale_std == 0.1
@@ -104,7 +106,8 @@ def test_known_ids_take_the_invariant_form_and_a_users_form_wins(tmp_path):
     assert forms(dataset_settings(ds, {"fej": True}, known_ids=True)) == (True, False)
     assert forms(dataset_settings(ds, {"invariant": True})) == (False, True)
     assert forms(dataset_settings(ds, {"fej": False}, known_ids=True)) == (False, True)
-    assert forms(resolve_mrclam_sim(None, {}).slam) == (True, False)
+    assert forms(resolve_mrclam_sim(None, {}).slam) == (False, True)
+    assert forms(resolve_mrclam_sim(None, {"slam.fej": True}).slam) == (True, False)
     assert forms(resolve_mrclam_sim(None, {"slam.association": "known"}).slam) == (False, True)
     assert forms(resolve_mrclam_sim(None, {"slam.association": "known",
                                            "slam.fej": True}).slam) == (True, False)

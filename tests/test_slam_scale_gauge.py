@@ -30,13 +30,16 @@ def _state(rng, n=4):
     return x, pos, jb, jb + 1, jb + 3
 
 
+def _case(rng):
+    """A random state, its indices, a start p0 and a step β along the orbit."""
+    return (*_state(rng), rng.uniform(-2, 2, 2), rng.uniform(-0.1, 0.1))
+
+
 def test_the_orbit_changes_no_prediction():
     """Every range and bearing, and the motion, are the same along the orbit."""
     rng = np.random.default_rng(0)
     for _ in range(20):
-        x, pos, jb, js, jv = _state(rng)
-        p0 = rng.uniform(-2, 2, 2)
-        beta = rng.uniform(-0.1, 0.1)
+        x, pos, jb, js, jv, p0, beta = _case(rng)
         y, _ = sg.orbit(x, pos, js, jv, p0, beta)
         for p in pos[1:]:
             z0 = rb.measurement_cal(x[:3], x[p:p + 2], x[jb], x[js])[0]
@@ -53,9 +56,7 @@ def test_the_orbit_changes_no_prediction():
 def test_direction_and_jacobian_match_finite_differences():
     rng = np.random.default_rng(1)
     for _ in range(10):
-        x, pos, _, js, jv = _state(rng)
-        p0 = rng.uniform(-2, 2, 2)
-        beta = rng.uniform(-0.1, 0.1)
+        x, pos, _, js, jv, p0, beta = _case(rng)
         n = numerical_jacobian(lambda b: sg.orbit(x, pos, js, jv, p0, b[0])[0], np.zeros(1))
         assert np.allclose(n[:, 0], sg.orbit_direction(x, pos, js, jv, p0), atol=1e-7)
         J = numerical_jacobian(lambda u: sg.orbit(u, pos, js, jv, p0, beta)[0], x)

@@ -77,11 +77,12 @@ DEFAULTS = {
 
 #: Filter defaults (SlamSettings keys). Measured against Vicon in the data README:
 #: range std ≈ 0.14 m, bearing std ≈ 1°, ~2 % outliers — inflated a little for them.
-#: FEJ: the camera sees ±33°, so a robot often drives tens of seconds without a
-#: landmark and meets new ones with its heading σ at 10–20°; the standard EKF then
-#: gains false heading information from re-sighting a landmark it just added (robot
-#: 5, known ids: heading NEES median 738, RMS 1.81 m); with FEJ the median is 1.2 and
-#: the RMS 0.78 m (every robot improves; see docs/benchmarks.md).
+#: Not the standard EKF: the camera sees ±33°, so a robot often drives tens of
+#: seconds without a landmark and meets new ones with its heading σ at 10–20°; the
+#: standard EKF then gains false heading information from re-sighting a landmark it
+#: just added (robot 5, known ids: heading NEES median 738, RMS 1.81 m; with FEJ 1.2
+#: and 0.78 m, docs/benchmarks.md). The right-invariant form (below) keeps that
+#: consistent too and, unlike FEJ, takes the scale states.
 #: options that may be "auto" (estimated from the log)
 _SCALE_KEYS = ("v_scale", "omega_scale", "odom_lag_s", "odom_tau_s", "v_turn_coef",
                "curvature_rad_m")
@@ -111,33 +112,32 @@ SIGMA_OMEGA_FRAC_NOMINAL = 2.0
 #: few centimetres to decimetres long (+0.09…+0.22 m on the ten robots against Vicon,
 #: a diagnosis); the filter estimates it from the log as a state, prior σ 0.3 m (a
 #: calibration known to no better than that; docs/real-data.md, "A range-bias state").
-SLAM_DEFAULTS = {"sigma_range_m": 0.15, "sigma_bearing_rad": 0.035, "fej": True,
+#: Range and speed scales (known and unknown ids): the same focal length or barcode
+#: size off by a few per cent reads every range that much long (robot 2: +5 % on both
+#: days against Vicon), and the commands' speed is not the robot's (Vicon: 1.02–1.04 ×
+#: on all ten). Only their product is observable; each gets a prior σ of 5 % (a
+#: calibration known to no better) and the scale gauge keeps their split where the
+#: priors put it and the filter honest along it (docs/real-data.md, "Range and speed
+#: scales").
+#: The right-invariant form (known and unknown ids; FEJ does not take the scale
+#: states): the heading is uncertain by 10–17° while the first tubes are mapped (the
+#: first turns from rest), and the invariant error keeps that a rigid rotation of the
+#: solution. Measured with the scales (docs/real-data.md): known ids ATE ≤ 0.5 m and
+#: median pose NEES ≤ 6 on 10 of 10 real robots (8 before); unknown ids 10 of 10 real,
+#: 20 of 20 perturbed copies (FEJ without the scales: 19), 47 and 46 of the simulated
+#: seeds 0–49 and 50–99 (FEJ without them: 47 and 46).
+SLAM_DEFAULTS = {"sigma_range_m": 0.15, "sigma_bearing_rad": 0.035, "invariant": True,
                  "association": "jcbb", "gate_prob": 0.95, "tentative_after": 2,
                  "confirm_after": 3, "confirm_window": 0, "provisional_update": "consider",
-                 "hypotheses": 8, "range_bias_std_m": 0.3}
-#: With known ids the right-invariant form replaces FEJ: the heading is uncertain by
-#: 10–17° while the first tubes are mapped (the first turns from rest), and the
-#: invariant error keeps that a rigid rotation of the solution where FEJ freezes the
-#: Jacobians at those first estimates. Measured (docs/real-data.md, "The invariant
-#: form"): median pose NEES ≤ 6 on 7 of the 10 real robots (FEJ 5), 50 of 50 simulated
-#: recordings ≤ 0.5 m (FEJ 49). Not with unknown ids: there FEJ met the simulated
-#: study's target on 88 of 100 seeds, the invariant form on 85.
+                 "hypotheses": 8, "range_bias_std_m": 0.3, "range_scale_std": 0.05,
+                 "speed_scale_std": 0.05}
 #: The ids are barcodes the camera reads, and it misreads some: on Datasets 1 and 2
 #: 1–11 sightings per robot lie 1–4 m or 40–170° from the landmark their id names
 #: (d² 490–4,600 to it; the right ones below 30). Fused, one moves the pose by
 #: decimetres and leaves the filter overconfident for minutes, so a sighting beyond
 #: χ²(2)'s 1 − 10⁻⁶ quantile (d² 27.6: what a consistent filter exceeds once in a
 #: million) is not fused (``outlier_gate_prob``; docs/real-data.md, "Misread ids").
-#: Range and speed scales (known ids): the camera's range comes from a barcode's
-#: apparent size, so a focal length or barcode size off by a few per cent reads every
-#: range that much long (robot 2: +5 % on both days against Vicon), and the commands'
-#: speed is not the robot's (Vicon: 1.02–1.04 × on all ten). Only their product is
-#: observable; each gets a prior σ of 5 % (a calibration known to no better) and the
-#: scale gauge keeps their split where the priors put it and the filter honest along
-#: it (docs/real-data.md, "Range and speed scales"). Not with unknown ids: there
-#: Dataset 1 robot 1 went 0.34 → 1.07 m with 44 landmarks.
-SLAM_DEFAULTS_KNOWN = {"fej": False, "invariant": True, "outlier_gate_prob": 0.999999,
-                       "range_scale_std": 0.05, "speed_scale_std": 0.05}
+SLAM_DEFAULTS_KNOWN = {"outlier_gate_prob": 0.999999}
 
 
 def nominal_noise(keys) -> dict:
