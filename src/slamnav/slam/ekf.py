@@ -118,6 +118,9 @@ class Belief(NamedTuple):
 
 
 _NO_CTX = contextlib.nullcontext()
+#: x-row of every position, robot then landmarks (the scale gauge's index set)
+_POS = np.r_[0, 3 + 2 * np.arange(255)]
+_POS.setflags(write=False)
 #: the invariant form's largest heading correction (see EkfSlam._retract)
 _MAX_TURN = 0.5 * math.pi
 _new = object.__new__
@@ -725,13 +728,11 @@ class EkfSlam:
     def _fix_gauge(self):
         """Both scale states: the split of (1 + s)(1 + v) back at the priors' optimum
         and no more information along it than the priors give
-        (:func:`.scale_gauge.fix_scale_gauge`). O(N³) (a Cholesky of P)."""
+        (:func:`.scale_gauge.fix_scale_gauge`). O(N³) (one solve with P)."""
         self._flush()
         self._mirror()
         N, n = self._N, self._n
-        pos = np.empty(n + 1, dtype=np.int64)
-        pos[0] = 0
-        pos[1:] = 3 + 2 * np.arange(n)
+        pos = _POS[:n + 1] if n < len(_POS) else np.r_[0, 3 + 2 * np.arange(n)]
         js = self._jb + int(self._hb)
         jv = self._je + self._nturn
         s = self.settings

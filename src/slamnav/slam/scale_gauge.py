@@ -19,7 +19,7 @@ problem (Huang, Mourikis & Roumeliotis 2008, 2010) for the scale.
 :func:`fix_scale_gauge` takes the estimate to the priors' optimum on its orbit (the
 exact transformation; P carried by its Jacobian) and gives back the information the
 filter cannot have: P ← P + α n nᵀ, n the orbit's direction, α such that nᵀP⁻¹n (the
-precision along the orbit) equals the priors' own. The range and bearing
+precision along the orbit, from one solve with P) equals the priors' own. The range and bearing
 predictions and the product (1 + s)(1 + v) are unchanged by it.
 
 Exact only without a sensor offset (an offset is not scaled) and with the start pose
@@ -31,7 +31,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import scipy.linalg
 
 __all__ = ["orbit", "orbit_direction", "prior_split", "fix_scale_gauge"]
 
@@ -126,22 +125,27 @@ def fix_scale_gauge(x, P, pos, js, jv, p0, sd_s, sd_v):
     Returns
     -------
     (beta, alpha) : the step along the orbit and the variance given back along n
-    (0 when the filter had no excess); alpha is None when nothing was done to P
-    (it did not factor: carried but not corrected; or 1 + s or 1 + v was not
-    positive: nothing done at all).
+    (0 when the filter had no excess, or nᵀP⁻¹n is not positive); alpha is None when
+    nothing was done to P (it is singular: carried but not corrected; or 1 + s or
+    1 + v was not positive: nothing done at all).
     """
     beta, c0 = prior_split(x[js], x[jv], sd_s, sd_v)
     if beta is None:
         return 0.0, None
-    x2, d = orbit(x, pos, js, jv, p0, beta)
-    x[:] = x2
+    # orbit(x, β) in place (the same map, without its copies: this runs every scan)
+    u = 1.0 + beta
+    d = np.ones(len(x))
+    for k in (0, 1):
+        x[pos + k] = p0[k] + u * (x[pos + k] - p0[k])
+        d[pos + k] = u
+    x[js] = (1.0 + x[js]) / u - 1.0
+    x[jv] = (1.0 + x[jv]) * u - 1.0
+    d[js], d[jv] = 1.0 / u, u
     P *= np.outer(d, d)         # d_i d_j = d_j d_i exactly: P stays symmetric to the bit
     n = orbit_direction(x, pos, js, jv, p0)
     try:
-        with np.errstate(over="raise", invalid="raise", divide="raise", under="ignore"):
-            cf = scipy.linalg.cho_factor(P, lower=True, check_finite=True)
-            c = float(n @ scipy.linalg.cho_solve(cf, n))
-    except (np.linalg.LinAlgError, FloatingPointError, ValueError):
+        c = float(n @ np.linalg.solve(P, n))     # a singular P raises; no errstate (slow)
+    except np.linalg.LinAlgError:
         return beta, None
     if not (math.isfinite(c) and c > c0):
         return beta, 0.0
