@@ -264,7 +264,8 @@ def test_summary_records_the_estimates_and_the_smoothers_refuse_them(tmp_path):
     ("range_scale_std = 0.9", "range_scale_std"),
     ("speed_scale_std = nan", "speed_scale_std"),
     ('backend = "isam2"\nspeed_scale_std = 0.05', "speed_scale_std"),
-    ("fej = true\nrange_scale_std = 0.05", "range_scale_std")])
+    ("fej = true\nrange_scale_std = 0.05", "range_scale_std"),
+    ('range_scale_std = 0.05\nspeed_scale_std = 0.05\nscale_gauge = "maybe"', "scale_gauge")])
 def test_cli_refuses_bad_values_with_one_line(tmp_path, capsys, text, key):
     from slam_refs import slam_with_config
     rc, err, summ = slam_with_config(tmp_path, _log(steps=5), text + "\n", capsys)

@@ -198,7 +198,7 @@ def test_scale_states_and_their_gauge_keep_the_whole_P_psd(update, fej):
                            range_bias_std_m=0.3, range_scale_std=0.05,
                            speed_scale_std=0.05)
     assert worst > -1e-9
-    assert ekf.counts["updates_skipped"] == 0 and ekf.counts.get("gauge_skipped", 0) == 0
+    assert ekf.counts["updates_skipped"] == 0 and ekf.counts["gauge_skipped"] == 0
     ekf._mirror()
     P = ekf._P[:ekf._N, :ekf._N]
     assert np.array_equal(P, P.T) and np.isfinite(ekf._x[:ekf._N]).all()

@@ -206,8 +206,9 @@ class EkfSlam:
         self._nv = 1 if s.speed_scale_std > 0 else 0
         # both scales: only their product is observable; the split is held at the
         # priors' (scale_gauge; exact about a known start, without a sensor offset)
+        # (FEJ is refused with the scales, so its first estimates need no scaling)
         self._gauge = bool(s.scale_gauge and self._hs and self._nv
-                           and self._offset is None)     # (fej is refused with scales)
+                           and self._offset is None)
         self._p0 = (float(s.initial_pose[0]), float(s.initial_pose[1]))
         self._ns = self._nturn + self._nv
         self._walk2 = s.turn_scale_walk ** 2
@@ -248,6 +249,8 @@ class EkfSlam:
                        "updates_skipped": 0, "obs_skipped": 0, "fej_standard": 0,
                        "fej_clipped": 0, "invariant_standard": 0, "tentative": 0,
                        "duplicates": 0, "outlier": 0}
+        if self._gauge:             # scale-gauge steps that could not be done
+            self.counts["gauge_skipped"] = 0
         #: (t, message) of every skipped update (see :meth:`_correct`)
         self.skipped: list[tuple[float, str]] = []
         self._tracks = (TentativeTracks(s.tentative_after, s.tentative_window_s, s.gate_d2)
@@ -736,18 +739,12 @@ class EkfSlam:
         js = self._jb + int(self._hb)
         jv = self._je + self._nturn
         s = self.settings
-        beta, alpha = _gauge.fix_scale_gauge(self._x[:N], self._P[:N, :N], pos, js, jv,
+        _, alpha = _gauge.fix_scale_gauge(self._x[:N], self._P[:N, :N], pos, js, jv,
                                              self._p0, s.range_scale_std,
                                              s.speed_scale_std)
         self._lower_ok = True       # both triangles written, symmetric to the bit
         if alpha is None:
-            self.counts["gauge_skipped"] = self.counts.get("gauge_skipped", 0) + 1
-        u = 1.0 + beta
-        if self._xl is not None:        # FEJ points and correction: positions too
-            lp = pos[1:]
-            for k in (0, 1):
-                self._xl[lp + k] = self._p0[k] + u * (self._xl[lp + k] - self._p0[k])
-            self._corr = [u * self._corr[0], u * self._corr[1]]
+            self.counts["gauge_skipped"] += 1
 
     def _hold_tentative(self, z, new, decisions):
         """Offer would-be new landmarks to the tentative tracks; returns the promoted."""

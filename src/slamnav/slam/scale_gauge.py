@@ -51,17 +51,20 @@ def orbit(x, pos, js, jv, p0, beta):
     (x', d): the moved state, and the Jacobian ∂x'/∂x, which is diagonal (d, (N,)):
     1 + β on the positions, 1/(1 + β) on s, 1 + β on v, 1 elsewhere.
     """
-    u = 1.0 + beta
     x2 = np.array(x, dtype=float, copy=True)
-    d = np.ones(len(x2))
-    for k, c in ((0, p0[0]), (1, p0[1])):
-        x2[pos + k] = c + u * (x2[pos + k] - c)
+    return x2, _orbit_in_place(x2, pos, js, jv, p0, 1.0 + beta)
+
+
+def _orbit_in_place(x, pos, js, jv, p0, u):
+    """:func:`orbit` with u = 1 + β, writing ``x``; returns the Jacobian's diagonal."""
+    d = np.ones(len(x))
+    for k in (0, 1):
+        x[pos + k] = p0[k] + u * (x[pos + k] - p0[k])
         d[pos + k] = u
-    x2[js] = (1.0 + x2[js]) / u - 1.0
-    d[js] = 1.0 / u
-    x2[jv] = (1.0 + x2[jv]) * u - 1.0
-    d[jv] = u
-    return x2, d
+    x[js] = (1.0 + x[js]) / u - 1.0
+    x[jv] = (1.0 + x[jv]) * u - 1.0
+    d[js], d[jv] = 1.0 / u, u
+    return d
 
 
 def orbit_direction(x, pos, js, jv, p0):
@@ -132,15 +135,7 @@ def fix_scale_gauge(x, P, pos, js, jv, p0, sd_s, sd_v):
     beta, c0 = prior_split(x[js], x[jv], sd_s, sd_v)
     if beta is None:
         return 0.0, None
-    # orbit(x, β) in place (the same map, without its copies: this runs every scan)
-    u = 1.0 + beta
-    d = np.ones(len(x))
-    for k in (0, 1):
-        x[pos + k] = p0[k] + u * (x[pos + k] - p0[k])
-        d[pos + k] = u
-    x[js] = (1.0 + x[js]) / u - 1.0
-    x[jv] = (1.0 + x[jv]) * u - 1.0
-    d[js], d[jv] = 1.0 / u, u
+    d = _orbit_in_place(x, pos, js, jv, p0, 1.0 + beta)     # no copies: every scan
     P *= np.outer(d, d)         # d_i d_j = d_j d_i exactly: P stays symmetric to the bit
     n = orbit_direction(x, pos, js, jv, p0)
     try:
